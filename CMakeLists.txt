@@ -1,0 +1,95 @@
+cmake_minimum_required(VERSION 3.18)
+project(orbitnet VERSION 0.1.0 LANGUAGES CXX)
+
+option(ORBIT_WITH_OSMESA "Build the OSMesa fallback backend (loaded at run time)" ON)
+option(ORBIT_BUILD_TESTS "Build the C++ tests (ctest)" OFF)
+option(ORBIT_BUILD_PYTHON "Build the Python module orbitnet._render" ${SKBUILD})
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
+find_package(assimp REQUIRED)
+# Debian's OpenImageIO CMake package references /usr/include/opencv4: use pkg-config.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+find_package(glm REQUIRED)
+find_path(GLCOREARB_INCLUDE_DIR GL/glcorearb.h REQUIRED)
+if(ORBIT_WITH_OSMESA)
+  find_path(OSMESA_INCLUDE_DIR GL/osmesa.h)
+  if(NOT OSMESA_INCLUDE_DIR)
+    message(WARNING "GL/osmesa.h not found: building without the OSMesa backend")
+    set(ORBIT_WITH_OSMESA OFF)
+  endif()
+endif()
+
+# Shaders are embedded into the library at build time.
+set(SHADER_HEADER "${CMAKE_CURRENT_BINARY_DIR}/generated/orbit_shaders.hpp")
+file(GLOB SHADER_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.vert"
+     "${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.frag")
+add_custom_command(
+  OUTPUT "${SHADER_HEADER}"
+  COMMAND ${CMAKE_COMMAND} -DSHADER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/shaders
+          -DOUTPUT=${SHADER_HEADER} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_shaders.cmake
+  DEPENDS ${SHADER_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_shaders.cmake
+  COMMENT "Embedding shaders")
+
+# The engine: no Python, no torch.
+add_library(orbit_render STATIC
+  renderer/src/context.cpp
+  renderer/src/context_egl.cpp
+  renderer/src/context_osmesa.cpp
+  renderer/src/image_io.cpp
+  renderer/src/import_assimp.cpp
+  renderer/src/import_isolated.cpp
+  renderer/src/mesh.cpp
+  renderer/src/renderer.cpp
+  "${SHADER_HEADER}")
+target_include_directories(orbit_render
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/renderer/include ${GLCOREARB_INCLUDE_DIR}
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(orbit_render
+  PUBLIC PkgConfig::EGL
+  PRIVATE assimp::assimp PkgConfig::OIIO glm::glm ${CMAKE_DL_LIBS})
+if(ORBIT_WITH_OSMESA)
+  target_compile_definitions(orbit_render PRIVATE ORBIT_WITH_OSMESA=1)
+  target_include_directories(orbit_render PRIVATE ${OSMESA_INCLUDE_DIR})
+endif()
+target_compile_options(orbit_render PRIVATE -Wall -Wextra)
+
+# Import helper: runs assimp in a child process (crash and hang isolation).
+add_executable(orbit_import renderer/tools/orbit_import.cpp)
+target_link_libraries(orbit_import PRIVATE orbit_render)
+add_executable(render_orbits renderer/tools/render_orbits.cpp)
+target_link_libraries(render_orbits PRIVATE orbit_render)
+set_target_properties(orbit_import render_orbits PROPERTIES
+  BUILD_RPATH_USE_ORIGIN ON INSTALL_RPATH "$ORIGIN")
+
+if(ORBIT_BUILD_PYTHON)
+  find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_render MODULE bindings/render_module.cpp)
+  target_link_libraries(_render PRIVATE orbit_render)
+  install(TARGETS _render LIBRARY DESTINATION orbitnet)
+  # The helper and the CLI travel inside the package; `render_orbits` on PATH execs the latter.
+  install(TARGETS orbit_import render_orbits RUNTIME DESTINATION orbitnet/bin)
+else()
+  install(TARGETS orbit_import render_orbits RUNTIME DESTINATION bin)
+endif()
+
+if(ORBIT_BUILD_TESTS)
+  enable_testing()
+  add_executable(test_core renderer/tests/test_core.cpp)
+  target_link_libraries(test_core PRIVATE orbit_render)
+  target_compile_definitions(test_core PRIVATE
+    ORBIT_IMPORT_HELPER="$<TARGET_FILE:orbit_import>"
+    ORBIT_TORCS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data/torcs-cars")
+  add_test(NAME core COMMAND test_core)
+  add_test(NAME render_orbits_help COMMAND render_orbits --help)
+  add_test(NAME render_orbits_bad_size COMMAND render_orbits --size 0 -o out x.obj)
+  set_tests_properties(render_orbits_bad_size PROPERTIES WILL_FAIL ON)
+endif()

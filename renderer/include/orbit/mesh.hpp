@@ -1,0 +1,129 @@
+#pragma once
+/**
+ * \file mesh.hpp
+ * \brief Triangle meshes on the CPU: import with assimp, normalise to the canonical frame.
+ *
+ * Canonical frame (DESIGN.md): right-handed, z up, the car's front towards +x and its left side
+ * towards +y, centred on the bounding-box centre and scaled to a unit bounding sphere.
+ */
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace orbit {
+
+/// An RGBA8 image stored bottom row first (OpenGL's texture convention, uv (0,0) bottom-left).
+struct Texture {
+    int width = 0;
+    int height = 0;
+    std::vector<uint8_t> rgba;  ///< width * height * 4 bytes.
+    std::string source;         ///< File or "embedded:N" it came from, for messages.
+};
+
+/// Per-material surface: diffuse colour, optionally multiplied by a diffuse texture.
+struct Material {
+    std::string name;
+    std::array<float, 4> diffuse{1.f, 1.f, 1.f, 1.f};
+    int texture = -1;  ///< Index into MeshData::textures, -1 for none.
+};
+
+/// Interleaved vertex as uploaded to the GPU (40 bytes).
+struct Vertex {
+    float position[3];
+    float normal[3];
+    float uv[2];
+    uint8_t color[4];   ///< Vertex colour (white when the file has none).
+    uint32_t material;  ///< Index into MeshData::materials.
+};
+static_assert(sizeof(Vertex) == 40, "Vertex must stay tightly packed");
+
+/// A triangle mesh with its materials and decoded textures.
+struct MeshData {
+    std::string name;                   ///< File path or caller-given name.
+    std::vector<Vertex> vertices;
+    std::vector<uint32_t> indices;      ///< Triangles, 3 per face.
+    std::vector<Material> materials;    ///< At least one.
+    std::vector<Texture> textures;
+    std::vector<std::string> warnings;  ///< Non-fatal problems (missing texture, ...).
+
+    size_t triangle_count() const { return indices.size() / 3; }
+};
+
+/// A signed coordinate axis, as in "+y" or "-z".
+struct Axis {
+    int index = 2;   ///< 0 = x, 1 = y, 2 = z.
+    int sign = 1;    ///< +1 or -1.
+};
+/// Parse "+x", "x", "-y", ... (throws ArgumentError naming `what`).
+Axis parse_axis(const std::string& text, const char* what);
+std::string axis_name(Axis axis);
+
+/**
+ * \brief How a file's axes map to the canonical frame.
+ *
+ * `up` and `forward` name the file's axes that point up and towards the front of the object.
+ * "auto" picks a per-format default (see default_axes()).
+ */
+struct ImportOptions {
+    std::string up = "auto";
+    std::string forward = "auto";
+    bool normalize = true;       ///< Centre and scale to a unit bounding sphere.
+    double timeout_s = 60.0;     ///< Isolated import only: kill the importer after this long.
+};
+
+/**
+ * \brief Per-format defaults for up/forward.
+ *
+ *  - AC3D (.ac, .acc, .ac3d; TORCS cars): up +y, front +x... see the implementation notes.
+ *  - glTF (.gltf, .glb): up +y, front +z (the glTF 2.0 convention).
+ *  - OBJ and every other format (ShapeNet's model_normalized.obj): up +y, front -z.
+ *  - PLY, STL, OFF (scanner formats): up +z, front +x (already canonical).
+ */
+void default_axes(const std::string& path, Axis* up, Axis* forward);
+
+/**
+ * \brief Import a mesh file in this process with assimp and decode its textures.
+ *
+ * Flattens the node hierarchy, triangulates, generates normals where absent, keeps per-material
+ * diffuse colour and diffuse texture (relative to the mesh file, or embedded). Missing textures
+ * are recorded in `warnings` and the material colour is used. Throws RenderError naming the file.
+ * No axis mapping or normalisation is done here (see prepare_mesh()).
+ *
+ * assimp itself can crash or loop on malformed files: callers that must survive that use
+ * import_mesh_isolated().
+ */
+MeshData import_mesh_in_process(const std::string& path);
+
+/**
+ * \brief Import a mesh file in a child process (the `orbit_import` helper executable).
+ *
+ * A crash, abort or hang of the importer becomes a RenderError naming the file and the signal or
+ * the timeout; the caller's process is unaffected.
+ * \param helper path of the orbit_import executable.
+ */
+MeshData import_mesh_isolated(const std::string& path, const std::string& helper,
+                              double timeout_s);
+
+/**
+ * \brief Apply the axis mapping and normalisation; validate the geometry.
+ *
+ * Throws RenderError for an empty mesh, non-finite coordinates, out-of-range indices or
+ * degenerate geometry (zero extent); removes zero-area triangles.
+ */
+void prepare_mesh(MeshData& mesh, const ImportOptions& options, const std::string& path);
+
+/// Serialise for the isolated importer's pipe (same machine, same build: raw layout).
+std::vector<uint8_t> serialize_mesh(const MeshData& mesh);
+/// Inverse of serialize_mesh(); throws RenderError on a truncated or corrupt blob.
+MeshData deserialize_mesh(const uint8_t* data, size_t size, const std::string& path);
+
+/// Decode an image file to RGBA8, bottom row first (OpenImageIO). Throws RenderError.
+Texture read_texture(const std::string& path);
+/// Decode an image held in memory (embedded glTF/GLB textures); `hint` is its format or name.
+Texture read_texture_memory(const uint8_t* data, size_t size, const std::string& hint);
+/// Write RGBA8 rows (top row first) to PNG/JPEG/... by extension. Throws RenderError.
+void write_image(const std::string& path, const uint8_t* rgba, int width, int height,
+                 int channels);
+
+}  // namespace orbit

@@ -1,0 +1,120 @@
+#pragma once
+/**
+ * \file renderer.hpp
+ * \brief Batched turntable-orbit rendering into one tiled framebuffer.
+ *
+ * Geometry of a view (DESIGN.md): the object, normalised to the unit bounding sphere, is rotated
+ * about +z by its azimuth (counter-clockwise seen from above); the camera stays on the +x side of
+ * the x-z plane at `distance`, raised by the elevation, looking at the origin with +z up. At
+ * azimuth 0 the camera therefore faces the car's front; at azimuth 90 it sees the car's right
+ * side. Lights are fixed in the world: the object turns under them as on a real turntable.
+ *
+ * Output layout: uint8 RGBA (B, E, K, H, W, 4), row 0 the top of the image; RGB is shaded colour
+ * over black (premultiplied by coverage) and alpha is coverage, so compositing on a background
+ * is rgb + (1 - alpha) * background.
+ *
+ * How a call is drawn: the views are laid out as a column of H x W tiles in one framebuffer, each
+ * tile clipped by gl_ClipDistance; every mesh is one command of a single glMultiDrawElementsIndirect
+ * with one instance per view. The column's memory order is exactly (view, row, column, channel),
+ * so glReadPixels writes straight into the caller's buffer. A framebuffer holds up to
+ * GL_MAX_FRAMEBUFFER_HEIGHT / H views (256 at 64x64 on llvmpipe); larger calls take
+ * ceil(views / 256) passes of one draw, one resolve and one readback each.
+ */
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "orbit/context.hpp"
+#include "orbit/mesh.hpp"
+
+namespace orbit {
+
+/// Ambient + directional (Lambert, small Blinn-Phong specular) lighting.
+struct Lighting {
+    float ambient = 0.35f;
+    float diffuse = 0.75f;
+    float specular = 0.15f;
+    float azimuth = 30.f;    ///< Direction towards the light, degrees about +z from +x.
+    float elevation = 50.f;  ///< Degrees above the ground plane.
+    /// 0 = every object lit the same; 1 = full per-object random variation (seeded):
+    /// light azimuth +-90 deg, elevation +-30 deg, ambient +-0.15, diffuse x(1 +- 0.3).
+    float jitter = 0.f;
+};
+
+/// Perspective camera looking at the origin.
+struct Camera {
+    float distance = 3.0f;  ///< In units of the bounding-sphere radius; must exceed 1.
+    float fov = 40.0f;      ///< Vertical field of view, degrees, in (0, 180).
+};
+
+/// Creation options of a Renderer.
+struct RendererOptions {
+    int size = 64;            ///< H = W of every view.
+    int samples = 4;          ///< MSAA samples (1 = no anti-aliasing).
+    int texture_size = 256;   ///< Textures are resampled to this square size on upload.
+    ContextOptions context;
+};
+
+/// One orbit-rendering request; all angles in degrees.
+struct OrbitRequest {
+    std::vector<uint32_t> meshes;           ///< B mesh handles.
+    std::vector<float> elevations;          ///< E values shared by all meshes, or B * E.
+    int num_elevations = 0;                 ///< E.
+    std::vector<float> azimuth_offsets;     ///< K offsets from each mesh's start azimuth.
+    std::vector<float> start_azimuths;      ///< B values, or empty for zeros.
+    Lighting lighting;
+    Camera camera;
+    uint64_t seed = 0;                      ///< Seeds the per-object lighting jitter.
+};
+
+/// Counters that show the GPU-resident cache's size (for leak checks and diagnostics).
+struct RendererStats {
+    size_t meshes = 0;
+    size_t vertices = 0, vertex_capacity = 0;
+    size_t indices = 0, index_capacity = 0;
+    size_t materials = 0, material_capacity = 0;
+    size_t texture_layers = 0, texture_layer_capacity = 0;
+    size_t views_per_pass = 0;
+};
+
+/**
+ * \brief A GPU-resident mesh cache and the orbit renderer drawing from it.
+ *
+ * Not copyable. Thread-safe: calls from several threads are serialised on the context.
+ */
+class Renderer {
+public:
+    explicit Renderer(const RendererOptions& options);
+    ~Renderer();
+    Renderer(const Renderer&) = delete;
+    Renderer& operator=(const Renderer&) = delete;
+
+    /// Upload a prepared mesh; returns its handle. Throws ArgumentError for invalid data.
+    uint32_t add_mesh(const MeshData& mesh);
+    /// Free a mesh's GPU storage. Throws ArgumentError for an unknown handle.
+    void unload(uint32_t handle);
+    bool has_mesh(uint32_t handle) const;
+    /// Triangle count of a mesh.
+    size_t triangle_count(uint32_t handle) const;
+
+    /// Bytes the output of `request` needs: B * E * K * H * W * 4.
+    size_t output_size(const OrbitRequest& request) const;
+    /// Validate `request` (throws ArgumentError) and render it into `out` (output_size bytes).
+    void render_orbits(const OrbitRequest& request, uint8_t* out, size_t out_size);
+
+    const ContextInfo& context_info() const;
+    RendererStats stats() const;
+    int size() const { return options_.size; }
+    int samples() const { return samples_; }
+
+private:
+    struct Impl;
+    RendererOptions options_;
+    int samples_ = 1;
+    std::shared_ptr<GLContext> context_;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace orbit

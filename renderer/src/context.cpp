@@ -1,0 +1,147 @@
+// Backend selection, the per-process context registry and GL function loading.
+#include "orbit/context.hpp"
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <tuple>
+
+#include "orbit/check.hpp"
+
+namespace orbit {
+
+void GL::load(void* (*get_proc)(const char*)) {
+#define ORBIT_GL_LOAD(ret, name, params)                                                     \
+    name = reinterpret_cast<ret(APIENTRY*) params>(get_proc("gl" #name));                    \
+    ORBIT_CHECK(name != nullptr, "OpenGL function gl" #name " is not available; the renderer " \
+                                 "needs an OpenGL 4.3 core context");
+    ORBIT_GL_FUNCTIONS(ORBIT_GL_LOAD)
+#undef ORBIT_GL_LOAD
+}
+
+void GLContext::finish_init(void* (*get_proc)(const char*)) {
+    // glGetString and glGetIntegerv first, so a too-old context is reported by version.
+    auto get_string = reinterpret_cast<const GLubyte*(APIENTRY*)(GLenum)>(get_proc("glGetString"));
+    auto get_int = reinterpret_cast<void(APIENTRY*)(GLenum, GLint*)>(get_proc("glGetIntegerv"));
+    ORBIT_CHECK(get_string && get_int, info_.backend, ": glGetString is not available");
+    auto str = [&](GLenum name) {
+        const GLubyte* s = get_string(name);
+        return s ? std::string(reinterpret_cast<const char*>(s)) : std::string("?");
+    };
+    info_.gl_vendor = str(GL_VENDOR);
+    info_.gl_renderer = str(GL_RENDERER);
+    info_.gl_version = str(GL_VERSION);
+    get_int(GL_MAJOR_VERSION, &info_.gl_major);
+    get_int(GL_MINOR_VERSION, &info_.gl_minor);
+    ORBIT_CHECK(info_.gl_major > 4 || (info_.gl_major == 4 && info_.gl_minor >= 3), info_.backend,
+                ": OpenGL 4.3 core is required, the context is ", info_.gl_version, " (",
+                info_.gl_renderer, ")");
+    const std::string r = info_.gl_renderer;
+    info_.hardware = r.find("llvmpipe") == std::string::npos &&
+                     r.find("softpipe") == std::string::npos &&
+                     r.find("swrast") == std::string::npos && r.find("SwiftShader") == std::string::npos;
+    gl_.load(get_proc);
+}
+
+Backend parse_backend(const std::string& name) {
+    if (name == "auto" || name.empty()) return Backend::Auto;
+    if (name == "egl") return Backend::EGL;
+    if (name == "egl-device") return Backend::EGLDevice;
+    if (name == "egl-surfaceless") return Backend::EGLSurfaceless;
+    if (name == "osmesa") return Backend::OSMesa;
+    throw ArgumentError(detail::format(
+        "backend must be one of 'auto', 'egl', 'egl-device', 'egl-surfaceless', 'osmesa', got '",
+        name, "'"));
+}
+
+std::string backend_name(Backend backend) {
+    switch (backend) {
+        case Backend::Auto: return "auto";
+        case Backend::EGL: return "egl";
+        case Backend::EGLDevice: return "egl-device";
+        case Backend::EGLSurfaceless: return "egl-surfaceless";
+        case Backend::OSMesa: return "osmesa";
+    }
+    return "?";
+}
+
+namespace {
+
+std::vector<Backend> candidates(Backend backend) {
+    switch (backend) {
+        case Backend::Auto: return {Backend::EGLDevice, Backend::EGLSurfaceless, Backend::OSMesa};
+        case Backend::EGL: return {Backend::EGLDevice, Backend::EGLSurfaceless};
+        default: return {backend};
+    }
+}
+
+std::shared_ptr<GLContext> create(Backend backend, const ContextOptions& options) {
+    switch (backend) {
+        case Backend::EGLDevice: return create_egl_device_context(options);
+        case Backend::EGLSurfaceless: return create_egl_surfaceless_context(options);
+        case Backend::OSMesa: return create_osmesa_context(options);
+        default: break;
+    }
+    throw ArgumentError("internal: cannot create backend " + backend_name(backend));
+}
+
+struct Registry {
+    std::mutex mutex;
+    pid_t pid = 0;
+    std::map<std::tuple<int, int, bool>, std::shared_ptr<GLContext>> contexts;
+};
+
+Registry& registry() {
+    // Deliberately never destroyed: tearing down EGL/OSMesa contexts at exit crashes some drivers.
+    static Registry* r = new Registry();
+    return *r;
+}
+
+}  // namespace
+
+std::shared_ptr<GLContext> acquire_context(const ContextOptions& requested) {
+    ContextOptions options = requested;
+    if (options.backend == Backend::Auto) {
+        if (const char* env = std::getenv("ORBITNET_GL_BACKEND"); env && *env) {
+            try {
+                options.backend = parse_backend(env);
+            } catch (const ArgumentError& e) {
+                throw ArgumentError(std::string("environment variable ORBITNET_GL_BACKEND: ") + e.what());
+            }
+        }
+    }
+    Registry& reg = registry();
+    std::lock_guard<std::mutex> lock(reg.mutex);
+    if (reg.pid != getpid()) {
+        // Forked child: the parent's contexts are unusable here. Forget them without touching
+        // them (destroying would act on the parent's driver state).
+        for (auto& kv : reg.contexts) new std::shared_ptr<GLContext>(std::move(kv.second));
+        reg.contexts.clear();
+        reg.pid = getpid();
+    }
+    const auto key = std::make_tuple(static_cast<int>(options.backend), options.device,
+                                     options.require_hardware);
+    if (auto it = reg.contexts.find(key); it != reg.contexts.end()) return it->second;
+
+    std::string failures;
+    for (Backend b : candidates(options.backend)) {
+        try {
+            auto ctx = create(b, options);
+            ORBIT_CHECK(!options.require_hardware || ctx->info().hardware, backend_name(b),
+                        ": hardware rendering was required but the context renders with ",
+                        ctx->info().gl_renderer);
+            reg.contexts[key] = ctx;
+            return ctx;
+        } catch (const ArgumentError&) {
+            throw;
+        } catch (const std::exception& e) {
+            failures += std::string("\n  ") + backend_name(b) + ": " + e.what();
+        }
+    }
+    throw RenderError("no OpenGL 4.3 context could be created with backend '" +
+                      backend_name(options.backend) + "':" + failures);
+}
+
+}  // namespace orbit

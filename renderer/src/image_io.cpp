@@ -1,0 +1,69 @@
+// Image decoding and encoding with OpenImageIO.
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include "orbit/check.hpp"
+#include "orbit/mesh.hpp"
+
+namespace orbit {
+namespace {
+
+namespace OIIO = OIIO_NAMESPACE;
+
+Texture read_from(std::unique_ptr<OIIO::ImageInput> in, const std::string& label) {
+    ORBIT_CHECK(in, label, ": cannot read image: ", OIIO::geterror());
+    const OIIO::ImageSpec& spec = in->spec();
+    const int w = spec.width, h = spec.height, nc = spec.nchannels;
+    ORBIT_CHECK(w > 0 && h > 0 && nc > 0 && size_t(w) * size_t(h) <= (size_t(1) << 28), label,
+                ": unsupported image dimensions ", w, "x", h, "x", nc);
+    std::vector<uint8_t> pixels(size_t(w) * h * nc);
+    ORBIT_CHECK(in->read_image(0, 0, 0, nc, OIIO::TypeDesc::UINT8, pixels.data()), label,
+                ": cannot decode image: ", in->geterror());
+    in->close();
+    Texture t;
+    t.width = w;
+    t.height = h;
+    t.source = label;
+    t.rgba.resize(size_t(w) * h * 4);
+    for (int y = 0; y < h; ++y) {
+        const uint8_t* src = &pixels[size_t(h - 1 - y) * w * nc];  // flip: bottom row first
+        uint8_t* dst = &t.rgba[size_t(y) * w * 4];
+        for (int x = 0; x < w; ++x, src += nc, dst += 4) {
+            if (nc >= 3) {
+                dst[0] = src[0], dst[1] = src[1], dst[2] = src[2];
+                dst[3] = nc >= 4 ? src[3] : 255;
+            } else {
+                dst[0] = dst[1] = dst[2] = src[0];
+                dst[3] = nc == 2 ? src[1] : 255;
+            }
+        }
+    }
+    return t;
+}
+
+}  // namespace
+
+Texture read_texture(const std::string& path) {
+    return read_from(OIIO::ImageInput::open(path), path);
+}
+
+Texture read_texture_memory(const uint8_t* data, size_t size, const std::string& hint) {
+    OIIO::Filesystem::IOMemReader proxy(const_cast<uint8_t*>(data), size);
+    OIIO::ImageSpec config;
+    config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+    auto in = OIIO::ImageInput::open(hint, &config);
+    return read_from(std::move(in), hint);
+}
+
+void write_image(const std::string& path, const uint8_t* rgba, int width, int height,
+                 int channels) {
+    auto out = OIIO::ImageOutput::create(path);
+    ORBIT_CHECK(out, path, ": no image writer for this file name: ", OIIO::geterror());
+    OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::UINT8);
+    ORBIT_CHECK(out->open(path, spec), path, ": cannot open for writing: ", out->geterror());
+    ORBIT_CHECK(out->write_image(OIIO::TypeDesc::UINT8, rgba), path, ": cannot write: ",
+                out->geterror());
+    ORBIT_CHECK(out->close(), path, ": cannot finish writing: ", out->geterror());
+}
+
+}  // namespace orbit

@@ -1,0 +1,692 @@
+// The GPU-resident mesh cache and the batched orbit renderer.
+#include "orbit/renderer.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "orbit/check.hpp"
+#include "orbit_shaders.hpp"  // generated from shaders/ at build time
+
+namespace orbit {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kTexelsPerView = 7;
+constexpr int kTexelsPerMaterial = 2;
+
+/// First-fit allocator of [offset, offset + size) ranges inside a growable capacity.
+class RangeAllocator {
+public:
+    bool allocate(size_t n, size_t* offset) {
+        if (n == 0) {
+            *offset = 0;
+            return true;
+        }
+        for (auto it = free_.begin(); it != free_.end(); ++it) {
+            if (it->second < n) continue;
+            *offset = it->first;
+            const size_t left = it->second - n;
+            const size_t start = it->first + n;
+            free_.erase(it);
+            if (left) free_[start] = left;
+            used_ += n;
+            return true;
+        }
+        return false;
+    }
+    void release(size_t offset, size_t n) {
+        if (n == 0) return;
+        used_ -= n;
+        auto [it, ok] = free_.emplace(offset, n);
+        (void)ok;
+        if (auto next = std::next(it); next != free_.end() && it->first + it->second == next->first) {
+            it->second += next->second;
+            free_.erase(next);
+        }
+        if (it != free_.begin()) {
+            auto prev = std::prev(it);
+            if (prev->first + prev->second == it->first) {
+                prev->second += it->second;
+                free_.erase(it);
+            }
+        }
+    }
+    /// True when a range of `n` fits without growing.
+    bool fits(size_t n) const {
+        if (n == 0) return true;
+        for (const auto& kv : free_)
+            if (kv.second >= n) return true;
+        return false;
+    }
+    /// Capacity needed so that `n` more fits at the end.
+    size_t capacity_for(size_t n) const {
+        size_t tail = 0;
+        if (!free_.empty()) {
+            auto last = std::prev(free_.end());
+            if (last->first + last->second == capacity_) tail = last->second;
+        }
+        return std::max(capacity_ * 2, capacity_ + n - tail);
+    }
+    void grow(size_t capacity) {
+        if (capacity <= capacity_) return;
+        release(capacity_, capacity - capacity_);
+        used_ += capacity - capacity_;  // release() counted it as freed
+        capacity_ = capacity;
+    }
+    size_t used() const { return used_; }
+    size_t capacity() const { return capacity_; }
+
+private:
+    std::map<size_t, size_t> free_;
+    size_t capacity_ = 0, used_ = 0;
+};
+
+struct GpuMesh {
+    size_t first_vertex, vertex_count;
+    size_t first_index, index_count;
+    size_t first_material, material_count;
+    std::vector<size_t> layers;
+};
+
+struct DrawCommand {
+    GLuint count, instance_count, first_index;
+    GLint base_vertex;
+    GLuint base_instance;
+};
+
+uint64_t splitmix64(uint64_t& state) {
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+/// Uniform in [-1, 1), identical on every platform (no std distributions).
+double uniform_pm1(uint64_t& state) {
+    return static_cast<double>(splitmix64(state) >> 11) * (2.0 / 9007199254740992.0) - 1.0;
+}
+
+/// Resample RGBA8 to size x size: area average when shrinking, bilinear when enlarging.
+std::vector<uint8_t> resample(const Texture& t, int size) {
+    std::vector<uint8_t> out(size_t(size) * size * 4);
+    const double sx = double(t.width) / size, sy = double(t.height) / size;
+    const int nx = std::max(1, int(std::ceil(sx))), ny = std::max(1, int(std::ceil(sy)));
+    auto texel = [&](int x, int y, int c) {
+        x = std::clamp(x, 0, t.width - 1);
+        y = std::clamp(y, 0, t.height - 1);
+        return double(t.rgba[(size_t(y) * t.width + x) * 4 + c]);
+    };
+    for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x)
+            for (int c = 0; c < 4; ++c) {
+                double acc = 0;
+                for (int j = 0; j < ny; ++j)
+                    for (int i = 0; i < nx; ++i) {
+                        const double u = (x + (i + 0.5) / nx) * sx - 0.5;
+                        const double v = (y + (j + 0.5) / ny) * sy - 0.5;
+                        const int x0 = int(std::floor(u)), y0 = int(std::floor(v));
+                        const double fu = u - x0, fv = v - y0;
+                        acc += (1 - fu) * (1 - fv) * texel(x0, y0, c) + fu * (1 - fv) * texel(x0 + 1, y0, c) +
+                               (1 - fu) * fv * texel(x0, y0 + 1, c) + fu * fv * texel(x0 + 1, y0 + 1, c);
+                    }
+                out[(size_t(y) * size + x) * 4 + c] = uint8_t(std::clamp(acc / (nx * ny) + 0.5, 0.0, 255.0));
+            }
+    return out;
+}
+
+std::vector<uint8_t> halve(const std::vector<uint8_t>& src, int size) {
+    const int h = size / 2;
+    std::vector<uint8_t> out(size_t(h) * h * 4);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < h; ++x)
+            for (int c = 0; c < 4; ++c) {
+                const auto at = [&](int xx, int yy) { return unsigned(src[(size_t(yy) * size + xx) * 4 + c]); };
+                out[(size_t(y) * h + x) * 4 + c] =
+                    uint8_t((at(2 * x, 2 * y) + at(2 * x + 1, 2 * y) + at(2 * x, 2 * y + 1) + at(2 * x + 1, 2 * y + 1) + 2) / 4);
+            }
+    return out;
+}
+
+bool finite(float v) { return std::isfinite(v); }
+
+}  // namespace
+
+struct Renderer::Impl {
+    const GL& gl;
+    pid_t pid;
+    int size, samples, texture_size, texture_levels;
+    int max_views_per_pass = 1, allocated_views = 0;
+
+    GLuint program = 0, vao = 0;
+    GLuint vbo = 0, ibo = 0, slot_vbo = 0, indirect = 0;
+    GLuint view_buf = 0, view_tex = 0, material_buf = 0, material_tex = 0, texture_array = 0;
+    GLuint fbo_ms = 0, rb_color_ms = 0, rb_depth = 0, fbo_resolve = 0, rb_color = 0;
+    GLint loc_views_in_pass = -1;
+
+    RangeAllocator vertices, indices, materials, layers;
+    std::map<uint32_t, GpuMesh> meshes;
+    uint32_t next_handle = 1;
+
+    explicit Impl(const GL& g) : gl(g), pid(getpid()) {}
+
+    void check_gl(const char* what) const {
+        const GLenum e = gl.GetError();
+        ORBIT_CHECK(e == GL_NO_ERROR, "OpenGL error 0x", std::hex, e, std::dec, " during ", what);
+    }
+
+    GLuint compile(GLenum type, const char* src, const char* name) {
+        GLuint s = gl.CreateShader(type);
+        gl.ShaderSource(s, 1, &src, nullptr);
+        gl.CompileShader(s);
+        GLint ok = 0;
+        gl.GetShaderiv(s, GL_COMPILE_STATUS, &ok);
+        if (!ok) {
+            char log[4096] = {0};
+            gl.GetShaderInfoLog(s, sizeof log, nullptr, log);
+            gl.DeleteShader(s);
+            throw RenderError(std::string("shader ") + name + " failed to compile: " + log);
+        }
+        return s;
+    }
+
+    void init_program() {
+        GLuint vs = compile(GL_VERTEX_SHADER, shaders::orbit_vert, "orbit.vert");
+        GLuint fs = compile(GL_FRAGMENT_SHADER, shaders::orbit_frag, "orbit.frag");
+        program = gl.CreateProgram();
+        gl.AttachShader(program, vs);
+        gl.AttachShader(program, fs);
+        gl.LinkProgram(program);
+        gl.DeleteShader(vs);
+        gl.DeleteShader(fs);
+        GLint ok = 0;
+        gl.GetProgramiv(program, GL_LINK_STATUS, &ok);
+        if (!ok) {
+            char log[4096] = {0};
+            gl.GetProgramInfoLog(program, sizeof log, nullptr, log);
+            throw RenderError(std::string("shader program failed to link: ") + log);
+        }
+        gl.UseProgram(program);
+        gl.Uniform1i(gl.GetUniformLocation(program, "u_views"), 0);
+        gl.Uniform1i(gl.GetUniformLocation(program, "u_materials"), 1);
+        gl.Uniform1i(gl.GetUniformLocation(program, "u_textures"), 2);
+        loc_views_in_pass = gl.GetUniformLocation(program, "u_views_in_pass");
+    }
+
+    void bind_vertex_layout() {
+        gl.BindVertexArray(vao);
+        gl.BindBuffer(GL_ARRAY_BUFFER, vbo);
+        const auto off = [](size_t o) { return reinterpret_cast<const void*>(o); };
+        gl.VertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), off(offsetof(Vertex, position)));
+        gl.VertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex), off(offsetof(Vertex, normal)));
+        gl.VertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex), off(offsetof(Vertex, uv)));
+        gl.VertexAttribPointer(3, 4, GL_UNSIGNED_BYTE, GL_TRUE, sizeof(Vertex), off(offsetof(Vertex, color)));
+        gl.VertexAttribIPointer(4, 1, GL_UNSIGNED_INT, sizeof(Vertex), off(offsetof(Vertex, material)));
+        for (GLuint i = 0; i < 5; ++i) gl.EnableVertexAttribArray(i);
+        gl.BindBuffer(GL_ARRAY_BUFFER, slot_vbo);
+        gl.VertexAttribIPointer(5, 1, GL_UNSIGNED_INT, sizeof(uint32_t), off(0));
+        gl.VertexAttribDivisor(5, 1);
+        gl.EnableVertexAttribArray(5);
+        gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
+    }
+
+    /// Replace `buffer` by one of `new_bytes`, keeping the first `old_bytes`.
+    void grow_buffer(GLuint& buffer, size_t old_bytes, size_t new_bytes) {
+        GLuint fresh = 0;
+        gl.GenBuffers(1, &fresh);
+        gl.BindBuffer(GL_COPY_WRITE_BUFFER, fresh);
+        gl.BufferData(GL_COPY_WRITE_BUFFER, GLsizeiptr(new_bytes), nullptr, GL_DYNAMIC_DRAW);
+        if (buffer && old_bytes) {
+            gl.BindBuffer(GL_COPY_READ_BUFFER, buffer);
+            gl.CopyBufferSubData(GL_COPY_READ_BUFFER, GL_COPY_WRITE_BUFFER, 0, 0, GLsizeiptr(old_bytes));
+        }
+        if (buffer) gl.DeleteBuffers(1, &buffer);
+        buffer = fresh;
+        check_gl("buffer growth");
+    }
+
+    void ensure_vertices(size_t n) {
+        if (vertices.fits(n)) return;
+        const size_t old = vertices.capacity(), cap = vertices.capacity_for(n);
+        grow_buffer(vbo, old * sizeof(Vertex), cap * sizeof(Vertex));
+        vertices.grow(cap);
+        bind_vertex_layout();
+    }
+    void ensure_indices(size_t n) {
+        if (indices.fits(n)) return;
+        const size_t old = indices.capacity(), cap = indices.capacity_for(n);
+        gl.BindVertexArray(0);
+        grow_buffer(ibo, old * sizeof(uint32_t), cap * sizeof(uint32_t));
+        indices.grow(cap);
+        bind_vertex_layout();
+    }
+    void ensure_materials(size_t n) {
+        if (materials.fits(n)) return;
+        const size_t old = materials.capacity(), cap = materials.capacity_for(n);
+        const size_t bytes = kTexelsPerMaterial * 4 * sizeof(float);
+        grow_buffer(material_buf, old * bytes, cap * bytes);
+        materials.grow(cap);
+        gl.ActiveTexture(GL_TEXTURE1);
+        gl.BindTexture(GL_TEXTURE_BUFFER, material_tex);
+        gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, material_buf);
+        check_gl("material table growth");
+    }
+    void ensure_layers(size_t n) {
+        if (n == 0) return;
+        // Layers are allocated one at a time, so free count is what matters, not contiguity.
+        if (layers.capacity() - layers.used() >= n) return;
+        const size_t old = layers.capacity();
+        GLint max_layers = 0;
+        gl.GetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
+        const size_t new_cap = std::min(layers.capacity_for(n), size_t(max_layers));
+        ORBIT_CHECK(new_cap - layers.used() >= n, "too many textures resident: ", layers.used() + n,
+                    " > GL_MAX_ARRAY_TEXTURE_LAYERS = ", max_layers,
+                    "; unload() meshes that are no longer needed");
+        GLuint fresh = 0;
+        gl.GenTextures(1, &fresh);
+        gl.ActiveTexture(GL_TEXTURE2);
+        gl.BindTexture(GL_TEXTURE_2D_ARRAY, fresh);
+        gl.TexStorage3D(GL_TEXTURE_2D_ARRAY, texture_levels, GL_RGBA8, texture_size, texture_size,
+                        GLsizei(new_cap));
+        gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+        gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+        gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_REPEAT);
+        gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_REPEAT);
+        if (texture_array && old) {
+            for (int level = 0; level < texture_levels; ++level) {
+                const int s = std::max(1, texture_size >> level);
+                gl.CopyImageSubData(texture_array, GL_TEXTURE_2D_ARRAY, level, 0, 0, 0, fresh,
+                                    GL_TEXTURE_2D_ARRAY, level, 0, 0, 0, s, s, GLsizei(old));
+            }
+        }
+        if (texture_array) gl.DeleteTextures(1, &texture_array);
+        texture_array = fresh;
+        layers.grow(new_cap);
+        check_gl("texture array growth");
+    }
+
+    void ensure_framebuffer(int views) {
+        if (views <= allocated_views) return;
+        const int w = size, h = size * views;
+        if (!fbo_resolve) {
+            gl.GenFramebuffers(1, &fbo_resolve);
+            gl.GenRenderbuffers(1, &rb_color);
+            gl.GenRenderbuffers(1, &rb_depth);
+            if (samples > 1) {
+                gl.GenFramebuffers(1, &fbo_ms);
+                gl.GenRenderbuffers(1, &rb_color_ms);
+            }
+        }
+        gl.BindRenderbuffer(GL_RENDERBUFFER, rb_color);
+        gl.RenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, w, h);
+        gl.BindRenderbuffer(GL_RENDERBUFFER, rb_depth);
+        if (samples > 1)
+            gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, w, h);
+        else
+            gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
+        gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_resolve);
+        gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb_color);
+        if (samples > 1) {
+            gl.BindRenderbuffer(GL_RENDERBUFFER, rb_color_ms);
+            gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, w, h);
+            gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_ms);
+            gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb_color_ms);
+        }
+        gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb_depth);
+        const GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+        ORBIT_CHECK(status == GL_FRAMEBUFFER_COMPLETE, "framebuffer of ", w, "x", h, " with ",
+                    samples, " samples is incomplete (status 0x", std::hex, status, ")");
+        allocated_views = views;
+        check_gl("framebuffer allocation");
+    }
+
+    void destroy() {
+        const GLuint buffers[] = {vbo, ibo, slot_vbo, indirect, view_buf, material_buf};
+        for (GLuint b : buffers)
+            if (b) gl.DeleteBuffers(1, &b);
+        const GLuint textures[] = {view_tex, material_tex, texture_array};
+        for (GLuint t : textures)
+            if (t) gl.DeleteTextures(1, &t);
+        const GLuint fbos[] = {fbo_ms, fbo_resolve};
+        for (GLuint f : fbos)
+            if (f) gl.DeleteFramebuffers(1, &f);
+        const GLuint rbs[] = {rb_color_ms, rb_depth, rb_color};
+        for (GLuint r : rbs)
+            if (r) gl.DeleteRenderbuffers(1, &r);
+        if (vao) gl.DeleteVertexArrays(1, &vao);
+        if (program) gl.DeleteProgram(program);
+    }
+};
+
+Renderer::Renderer(const RendererOptions& options) : options_(options) {
+    ORBIT_CHECK_ARG(options.size >= 1 && options.size <= 4096, "size must be within [1, 4096] pixels, got ",
+                    options.size);
+    ORBIT_CHECK_ARG(options.samples >= 1 && options.samples <= 64, "samples must be within [1, 64], got ",
+                    options.samples);
+    ORBIT_CHECK_ARG(options.texture_size >= 1 && options.texture_size <= 4096 &&
+                        (options.texture_size & (options.texture_size - 1)) == 0,
+                    "texture_size must be a power of two within [1, 4096], got ", options.texture_size);
+    context_ = acquire_context(options.context);
+    ContextLock lock(*context_);
+    const GL& gl = context_->gl();
+    gl.GetError();  // clear errors left by the context's creation
+    impl_ = std::make_unique<Impl>(gl);
+    Impl& d = *impl_;
+    d.size = options.size;
+    GLint max_samples = 1;
+    gl.GetIntegerv(GL_MAX_SAMPLES, &max_samples);
+    samples_ = std::max(1, std::min(options.samples, int(max_samples)));
+    d.samples = samples_;
+    d.texture_size = options.texture_size;
+    d.texture_levels = 1;
+    while ((options.texture_size >> d.texture_levels) > 0) ++d.texture_levels;
+
+    GLint max_fb_h = 0, max_rb = 0, dims[2] = {0, 0};
+    gl.GetIntegerv(GL_MAX_FRAMEBUFFER_HEIGHT, &max_fb_h);
+    gl.GetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
+    gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, dims);
+    const int max_h = std::min({max_fb_h > 0 ? max_fb_h : max_rb, max_rb, dims[1]});
+    // Also bound the multisample framebuffer's memory (colour + depth, 8 bytes a sample).
+    const size_t budget = size_t(512) << 20;
+    const size_t per_view = size_t(d.size) * d.size * samples_ * 8;
+    d.max_views_per_pass = std::max(1, std::min(max_h / d.size, int(budget / per_view)));
+
+    try {
+        d.init_program();
+        gl.GenVertexArrays(1, &d.vao);
+        gl.GenBuffers(1, &d.slot_vbo);
+        std::vector<uint32_t> slots(size_t(d.max_views_per_pass));
+        for (size_t i = 0; i < slots.size(); ++i) slots[i] = uint32_t(i);
+        gl.BindBuffer(GL_ARRAY_BUFFER, d.slot_vbo);
+        gl.BufferData(GL_ARRAY_BUFFER, GLsizeiptr(slots.size() * sizeof(uint32_t)), slots.data(), GL_STATIC_DRAW);
+        gl.GenBuffers(1, &d.indirect);
+        gl.GenBuffers(1, &d.view_buf);
+        gl.GenTextures(1, &d.view_tex);
+        gl.GenTextures(1, &d.material_tex);
+        d.ensure_vertices(4096);
+        d.ensure_indices(12288);
+        d.ensure_materials(64);
+        d.ensure_layers(8);
+        d.check_gl("renderer initialisation");
+    } catch (...) {
+        d.destroy();
+        throw;
+    }
+}
+
+Renderer::~Renderer() {
+    // In a forked child the context belongs to the parent: leave its objects alone.
+    if (!impl_ || impl_->pid != getpid()) return;
+    try {
+        ContextLock lock(*context_);
+        impl_->destroy();
+    } catch (...) {
+    }
+}
+
+const ContextInfo& Renderer::context_info() const { return context_->info(); }
+
+bool Renderer::has_mesh(uint32_t handle) const {
+    std::lock_guard<std::mutex> lock(context_->mutex());
+    return impl_->meshes.count(handle) != 0;
+}
+
+size_t Renderer::triangle_count(uint32_t handle) const {
+    std::lock_guard<std::mutex> lock(context_->mutex());
+    auto it = impl_->meshes.find(handle);
+    ORBIT_CHECK_ARG(it != impl_->meshes.end(), "unknown mesh handle ", handle);
+    return it->second.index_count / 3;
+}
+
+uint32_t Renderer::add_mesh(const MeshData& mesh) {
+    ORBIT_CHECK_ARG(!mesh.vertices.empty() && !mesh.indices.empty() && mesh.indices.size() % 3 == 0,
+                    mesh.name, ": a mesh needs vertices and a multiple of 3 indices");
+    ORBIT_CHECK_ARG(!mesh.materials.empty(), mesh.name, ": a mesh needs at least one material");
+    for (uint32_t i : mesh.indices)
+        ORBIT_CHECK_ARG(i < mesh.vertices.size(), mesh.name, ": face index ", i, " out of range");
+    for (const Vertex& v : mesh.vertices)
+        ORBIT_CHECK_ARG(v.material < mesh.materials.size(), mesh.name, ": vertex material out of range");
+    ORBIT_CHECK_ARG(mesh.vertices.size() < (size_t(1) << 31), mesh.name, ": too many vertices");
+
+    // Texture layers and mipmaps are prepared before touching GL (the slow part).
+    const int ts = options_.texture_size;
+    std::vector<std::vector<std::vector<uint8_t>>> mips;
+    for (const Texture& t : mesh.textures) {
+        ORBIT_CHECK_ARG(t.width > 0 && t.height > 0 && t.rgba.size() == size_t(t.width) * t.height * 4,
+                        mesh.name, ": texture ", t.source, " has inconsistent dimensions");
+        std::vector<std::vector<uint8_t>> levels{resample(t, ts)};
+        for (int s = ts; s > 1; s /= 2) levels.push_back(halve(levels.back(), s));
+        mips.push_back(std::move(levels));
+    }
+
+    ContextLock lock(*context_);
+    Impl& d = *impl_;
+    const GL& gl = context_->gl();
+    d.ensure_vertices(mesh.vertices.size());
+    d.ensure_indices(mesh.indices.size());
+    d.ensure_materials(mesh.materials.size());
+    d.ensure_layers(mesh.textures.size());
+    GpuMesh g{};
+    g.vertex_count = mesh.vertices.size();
+    g.index_count = mesh.indices.size();
+    g.material_count = mesh.materials.size();
+    d.vertices.allocate(g.vertex_count, &g.first_vertex);
+    d.indices.allocate(g.index_count, &g.first_index);
+    d.materials.allocate(g.material_count, &g.first_material);
+    for (size_t i = 0; i < mesh.textures.size(); ++i) {
+        size_t layer = 0;
+        d.layers.allocate(1, &layer);
+        g.layers.push_back(layer);
+    }
+
+    gl.ActiveTexture(GL_TEXTURE2);
+    gl.BindTexture(GL_TEXTURE_2D_ARRAY, d.texture_array);
+    gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    for (size_t i = 0; i < mips.size(); ++i)
+        for (size_t level = 0; level < mips[i].size(); ++level) {
+            const int s = std::max(1, ts >> level);
+            gl.TexSubImage3D(GL_TEXTURE_2D_ARRAY, GLint(level), 0, 0, GLint(g.layers[i]), s, s, 1,
+                             GL_RGBA, GL_UNSIGNED_BYTE, mips[i][level].data());
+        }
+
+    std::vector<float> table(g.material_count * kTexelsPerMaterial * 4, 0.f);
+    for (size_t m = 0; m < g.material_count; ++m) {
+        const Material& mat = mesh.materials[m];
+        std::copy(mat.diffuse.begin(), mat.diffuse.end(), &table[m * 8]);
+        table[m * 8 + 4] = mat.texture >= 0 && size_t(mat.texture) < g.layers.size()
+                               ? float(g.layers[size_t(mat.texture)]) : -1.f;
+    }
+    gl.BindBuffer(GL_TEXTURE_BUFFER, d.material_buf);
+    gl.BufferSubData(GL_TEXTURE_BUFFER, GLintptr(g.first_material * 8 * sizeof(float)),
+                     GLsizeiptr(table.size() * sizeof(float)), table.data());
+
+    std::vector<Vertex> verts = mesh.vertices;
+    for (Vertex& v : verts) v.material += uint32_t(g.first_material);
+    gl.BindBuffer(GL_ARRAY_BUFFER, d.vbo);
+    gl.BufferSubData(GL_ARRAY_BUFFER, GLintptr(g.first_vertex * sizeof(Vertex)),
+                     GLsizeiptr(verts.size() * sizeof(Vertex)), verts.data());
+    gl.BindVertexArray(d.vao);
+    gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, d.ibo);
+    gl.BufferSubData(GL_ELEMENT_ARRAY_BUFFER, GLintptr(g.first_index * sizeof(uint32_t)),
+                     GLsizeiptr(mesh.indices.size() * sizeof(uint32_t)), mesh.indices.data());
+    d.check_gl("mesh upload");
+    const uint32_t handle = d.next_handle++;
+    d.meshes.emplace(handle, std::move(g));
+    return handle;
+}
+
+void Renderer::unload(uint32_t handle) {
+    std::lock_guard<std::mutex> lock(context_->mutex());
+    Impl& d = *impl_;
+    auto it = d.meshes.find(handle);
+    ORBIT_CHECK_ARG(it != d.meshes.end(), "unknown mesh handle ", handle, " (already unloaded?)");
+    const GpuMesh& g = it->second;
+    d.vertices.release(g.first_vertex, g.vertex_count);
+    d.indices.release(g.first_index, g.index_count);
+    d.materials.release(g.first_material, g.material_count);
+    for (size_t layer : g.layers) d.layers.release(layer, 1);
+    d.meshes.erase(it);
+}
+
+RendererStats Renderer::stats() const {
+    std::lock_guard<std::mutex> lock(context_->mutex());
+    const Impl& d = *impl_;
+    RendererStats s;
+    s.meshes = d.meshes.size();
+    s.vertices = d.vertices.used();
+    s.vertex_capacity = d.vertices.capacity();
+    s.indices = d.indices.used();
+    s.index_capacity = d.indices.capacity();
+    s.materials = d.materials.used();
+    s.material_capacity = d.materials.capacity();
+    s.texture_layers = d.layers.used();
+    s.texture_layer_capacity = d.layers.capacity();
+    s.views_per_pass = size_t(d.max_views_per_pass);
+    return s;
+}
+
+size_t Renderer::output_size(const OrbitRequest& r) const {
+    return r.meshes.size() * size_t(std::max(0, r.num_elevations)) * r.azimuth_offsets.size() *
+           size_t(options_.size) * size_t(options_.size) * 4;
+}
+
+void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_size) {
+    ContextLock lock(*context_);
+    Impl& d = *impl_;
+    const size_t B = r.meshes.size(), K = r.azimuth_offsets.size();
+    const int E = r.num_elevations;
+    ORBIT_CHECK_ARG(E >= 1, "at least one elevation is needed, got ", E);
+    ORBIT_CHECK_ARG(K >= 1, "azimuths must be at least 1, got ", K);
+    ORBIT_CHECK_ARG(r.elevations.size() == size_t(E) || r.elevations.size() == B * size_t(E),
+                    "elevations must hold E or B*E values, got ", r.elevations.size());
+    for (float e : r.elevations)
+        ORBIT_CHECK_ARG(finite(e) && e >= -90.f && e <= 90.f,
+                        "elevations must be within [-90, 90] degrees, got ", e);
+    for (float a : r.azimuth_offsets) ORBIT_CHECK_ARG(finite(a), "azimuths must be finite, got ", a);
+    ORBIT_CHECK_ARG(r.start_azimuths.empty() || r.start_azimuths.size() == B,
+                    "start_azimuths must hold one value per mesh (", B, "), got ", r.start_azimuths.size());
+    for (float a : r.start_azimuths) ORBIT_CHECK_ARG(finite(a), "start_azimuths must be finite, got ", a);
+    for (uint32_t m : r.meshes)
+        ORBIT_CHECK_ARG(d.meshes.count(m), "unknown mesh handle ", m, " (unloaded, or from another renderer)");
+    const Lighting& L = r.lighting;
+    ORBIT_CHECK_ARG(finite(L.ambient) && L.ambient >= 0.f, "lighting ambient must be >= 0, got ", L.ambient);
+    ORBIT_CHECK_ARG(finite(L.diffuse) && L.diffuse >= 0.f, "lighting diffuse must be >= 0, got ", L.diffuse);
+    ORBIT_CHECK_ARG(finite(L.specular) && L.specular >= 0.f, "lighting specular must be >= 0, got ", L.specular);
+    ORBIT_CHECK_ARG(finite(L.azimuth) && finite(L.elevation) && L.elevation >= -90.f && L.elevation <= 90.f,
+                    "lighting elevation must be within [-90, 90] degrees, got ", L.elevation);
+    ORBIT_CHECK_ARG(finite(L.jitter) && L.jitter >= 0.f && L.jitter <= 1.f,
+                    "lighting jitter must be within [0, 1], got ", L.jitter);
+    ORBIT_CHECK_ARG(finite(r.camera.distance) && r.camera.distance > 1.f,
+                    "camera distance must be > 1 (the object is scaled to a unit sphere), got ", r.camera.distance);
+    ORBIT_CHECK_ARG(finite(r.camera.fov) && r.camera.fov > 0.f && r.camera.fov < 180.f,
+                    "fov must be within (0, 180) degrees, got ", r.camera.fov);
+    const size_t need = output_size(r);
+    ORBIT_CHECK_ARG(out_size == need, "output buffer holds ", out_size, " bytes, ", need, " needed");
+    if (need == 0) return;
+
+    // Per-object lighting, then per-view parameters (7 texels each).
+    struct ObjectLight { glm::vec3 dir; float ambient, diffuse; };
+    std::vector<ObjectLight> lights(B);
+    for (size_t b = 0; b < B; ++b) {
+        uint64_t state = r.seed * 0x100000001B3ull + b + 1;
+        float az = L.azimuth, el = L.elevation, amb = L.ambient, dif = L.diffuse;
+        if (L.jitter > 0.f) {
+            az += float(L.jitter * 90.0 * uniform_pm1(state));
+            el = std::clamp(el + float(L.jitter * 30.0 * uniform_pm1(state)), -90.f, 90.f);
+            amb = std::max(0.f, amb + float(L.jitter * 0.15 * uniform_pm1(state)));
+            dif = std::max(0.f, dif * float(1.0 + L.jitter * 0.3 * uniform_pm1(state)));
+        }
+        const double a = az * kPi / 180, e = el * kPi / 180;
+        lights[b] = {glm::vec3(float(std::cos(e) * std::cos(a)), float(std::cos(e) * std::sin(a)), float(std::sin(e))),
+                     amb, dif};
+    }
+    const float dist = r.camera.distance;
+    const glm::mat4 projection = glm::perspective(float(r.camera.fov * kPi / 180), 1.f,
+                                                  std::max(0.01f, dist - 1.05f), dist + 1.05f);
+    const size_t views = B * size_t(E) * K;
+    auto view_texels = [&](size_t v, float* t) {
+        const size_t b = v / (size_t(E) * K), e = (v / K) % size_t(E), k = v % K;
+        const float elev = r.elevations.size() == size_t(E) ? r.elevations[e] : r.elevations[b * E + e];
+        const double el = elev * kPi / 180;
+        const glm::vec3 eye(float(dist * std::cos(el)), 0.f, float(dist * std::sin(el)));
+        const glm::vec3 up(float(-std::sin(el)), 0.f, float(std::cos(el)));
+        const glm::mat4 vp = projection * glm::lookAt(eye, glm::vec3(0.f), up);
+        std::memcpy(t, glm::value_ptr(vp), 16 * sizeof(float));
+        const double az = ((r.start_azimuths.empty() ? 0.0 : double(r.start_azimuths[b])) +
+                           double(r.azimuth_offsets[k])) * kPi / 180;
+        const ObjectLight& ol = lights[b];
+        const float rest[12] = {float(std::cos(az)), float(std::sin(az)), ol.ambient, ol.diffuse,
+                                ol.dir.x, ol.dir.y, ol.dir.z, L.specular,
+                                eye.x, eye.y, eye.z, 0.f};
+        std::memcpy(t + 16, rest, sizeof rest);
+    };
+
+    const GL& gl = context_->gl();
+    const int per_pass = std::min<int>(d.max_views_per_pass, int(std::min<size_t>(views, size_t(1) << 30)));
+    d.ensure_framebuffer(per_pass);
+    gl.UseProgram(d.program);
+    gl.BindVertexArray(d.vao);
+    gl.ActiveTexture(GL_TEXTURE0);
+    gl.BindTexture(GL_TEXTURE_BUFFER, d.view_tex);
+    gl.ActiveTexture(GL_TEXTURE1);
+    gl.BindTexture(GL_TEXTURE_BUFFER, d.material_tex);
+    gl.ActiveTexture(GL_TEXTURE2);
+    gl.BindTexture(GL_TEXTURE_2D_ARRAY, d.texture_array);
+    gl.Enable(GL_DEPTH_TEST);
+    gl.DepthFunc(GL_LESS);
+    for (GLenum c = 0; c < 4; ++c) gl.Enable(GL_CLIP_DISTANCE0 + c);
+    if (d.samples > 1) gl.Enable(GL_MULTISAMPLE);
+    gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+
+    const size_t views_per_mesh = size_t(E) * K;
+    std::vector<float> texels;
+    std::vector<DrawCommand> commands;
+    const size_t row_bytes = size_t(d.size) * 4, view_bytes = row_bytes * size_t(d.size);
+    for (size_t first = 0; first < views; first += size_t(per_pass)) {
+        const size_t n = std::min(views - first, size_t(per_pass));
+        texels.resize(n * kTexelsPerView * 4);
+        for (size_t i = 0; i < n; ++i) view_texels(first + i, &texels[i * kTexelsPerView * 4]);
+        gl.BindBuffer(GL_TEXTURE_BUFFER, d.view_buf);
+        gl.BufferData(GL_TEXTURE_BUFFER, GLsizeiptr(texels.size() * sizeof(float)), texels.data(), GL_STREAM_DRAW);
+        gl.ActiveTexture(GL_TEXTURE0);
+        gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, d.view_buf);
+
+        // One indirect command per mesh whose views fall in this pass.
+        commands.clear();
+        for (size_t b = first / views_per_mesh; b < B && b * views_per_mesh < first + n; ++b) {
+            const size_t lo = std::max(first, b * views_per_mesh);
+            const size_t hi = std::min(first + n, (b + 1) * views_per_mesh);
+            const GpuMesh& g = d.meshes.at(r.meshes[b]);
+            commands.push_back({GLuint(g.index_count), GLuint(hi - lo), GLuint(g.first_index),
+                                GLint(g.first_vertex), GLuint(lo - first)});
+        }
+        gl.BindBuffer(GL_DRAW_INDIRECT_BUFFER, d.indirect);
+        gl.BufferData(GL_DRAW_INDIRECT_BUFFER, GLsizeiptr(commands.size() * sizeof(DrawCommand)),
+                      commands.data(), GL_STREAM_DRAW);
+
+        const GLsizei h = GLsizei(n) * d.size;
+        gl.BindFramebuffer(GL_FRAMEBUFFER, d.samples > 1 ? d.fbo_ms : d.fbo_resolve);
+        gl.Viewport(0, 0, d.size, h);
+        gl.Uniform1i(d.loc_views_in_pass, GLint(n));
+        gl.ClearColor(0.f, 0.f, 0.f, 0.f);
+        gl.ClearDepth(1.0);
+        gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        gl.MultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr, GLsizei(commands.size()), 0);
+        if (d.samples > 1) {
+            gl.BindFramebuffer(GL_READ_FRAMEBUFFER, d.fbo_ms);
+            gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, d.fbo_resolve);
+            gl.BlitFramebuffer(0, 0, d.size, h, 0, 0, d.size, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+        }
+        gl.BindFramebuffer(GL_READ_FRAMEBUFFER, d.fbo_resolve);
+        gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+        gl.ReadPixels(0, 0, d.size, h, GL_RGBA, GL_UNSIGNED_BYTE, out + first * view_bytes);
+        d.check_gl("orbit rendering");
+    }
+    gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+}  // namespace orbit

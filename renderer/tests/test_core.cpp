@@ -1,0 +1,146 @@
+// C++ tests of the core library (ctest). Plain asserts with messages: no framework needed.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+#include <string>
+#include <sys/stat.h>
+
+#include "orbit/check.hpp"
+#include "orbit/renderer.hpp"
+
+namespace {
+
+int failures = 0;
+
+#define EXPECT(cond, ...)                                                          \
+    do {                                                                           \
+        if (!(cond)) {                                                             \
+            std::fprintf(stderr, "FAIL %s:%d: %s\n", __FILE__, __LINE__, #cond);   \
+            ++failures;                                                            \
+        }                                                                          \
+    } while (0)
+
+template <typename Exc>
+bool throws(const std::function<void()>& f, const char* needle) {
+    try {
+        f();
+    } catch (const Exc& e) {
+        if (std::string(e.what()).find(needle) != std::string::npos) return true;
+        std::fprintf(stderr, "  wrong message: %s\n", e.what());
+        return false;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "  wrong exception type: %s\n", e.what());
+        return false;
+    }
+    return false;
+}
+
+/// An axis-aligned box, not a cube, so silhouettes depend on azimuth.
+orbit::MeshData box(float sx, float sy, float sz) {
+    orbit::MeshData m;
+    m.name = "box";
+    const float s[3] = {sx, sy, sz};
+    for (int axis = 0; axis < 3; ++axis)
+        for (int sign = -1; sign <= 1; sign += 2) {
+            const uint32_t base = uint32_t(m.vertices.size());
+            const int u = (axis + 1) % 3, v = (axis + 2) % 3;
+            for (int c = 0; c < 4; ++c) {
+                orbit::Vertex vx{};
+                vx.position[axis] = sign * s[axis];
+                vx.position[u] = ((c & 1) ? 1 : -1) * s[u];
+                vx.position[v] = ((c & 2) ? 1 : -1) * s[v];
+                vx.normal[axis] = float(sign);
+                for (int k = 0; k < 4; ++k) vx.color[k] = 255;
+                m.vertices.push_back(vx);
+            }
+            const uint32_t q[6] = {0, 1, 3, 0, 3, 2};
+            for (uint32_t i : q) m.indices.push_back(base + i);
+        }
+    m.materials.push_back({"grey", {0.7f, 0.7f, 0.7f, 1.f}, -1});
+    return m;
+}
+
+size_t coverage(const std::vector<uint8_t>& px, size_t view, int size) {
+    size_t n = 0;
+    const size_t base = view * size_t(size) * size * 4;
+    for (size_t i = 0; i < size_t(size) * size; ++i) n += px[base + i * 4 + 3] > 127;
+    return n;
+}
+
+}  // namespace
+
+int main() {
+    orbit::RendererOptions ro;
+    ro.size = 32;
+    orbit::Renderer r(ro);
+    std::printf("backend %s, GL_RENDERER %s\n", r.context_info().backend.c_str(),
+                r.context_info().gl_renderer.c_str());
+    EXPECT(r.context_info().gl_major >= 4);
+
+    orbit::MeshData m = box(2.f, 0.5f, 0.5f);
+    orbit::prepare_mesh(m, orbit::ImportOptions{"+z", "+x", true, 60}, "box");
+    const uint32_t h = r.add_mesh(m);
+    orbit::OrbitRequest req;
+    req.meshes = {h};
+    req.elevations = {0.f};
+    req.num_elevations = 1;
+    req.azimuth_offsets = {0.f, 90.f, 180.f};
+    std::vector<uint8_t> px(r.output_size(req));
+    r.render_orbits(req, px.data(), px.size());
+    // End-on (azimuth 0) the long box shows its small face; side-on (90) its long side.
+    const size_t end_on = coverage(px, 0, 32), side_on = coverage(px, 1, 32), back = coverage(px, 2, 32);
+    EXPECT(end_on > 10);
+    EXPECT(side_on > 2 * end_on);
+    EXPECT(std::abs(double(back) - double(end_on)) <= 0.05 * end_on + 2);
+
+    std::vector<uint8_t> again(px.size());
+    r.render_orbits(req, again.data(), again.size());
+    EXPECT(again == px);
+
+    // Views beyond one pass: more than views_per_pass views still come out in order.
+    const size_t per_pass = r.stats().views_per_pass;
+    orbit::OrbitRequest many = req;
+    many.meshes.assign(per_pass / 3 + 2, h);
+    std::vector<uint8_t> big(r.output_size(many));
+    r.render_orbits(many, big.data(), big.size());
+    const size_t last = many.meshes.size() * 3 - 2;  // azimuth 90 of the last mesh
+    EXPECT(coverage(big, last, 32) == side_on);
+
+    // Argument errors.
+    EXPECT(throws<orbit::ArgumentError>([&] {
+        orbit::OrbitRequest bad = req;
+        bad.elevations = {120.f};
+        std::vector<uint8_t> o(r.output_size(bad));
+        r.render_orbits(bad, o.data(), o.size());
+    }, "elevations must be within [-90, 90] degrees, got 120"));
+    EXPECT(throws<orbit::ArgumentError>([&] {
+        orbit::RendererOptions zero;
+        zero.size = 0;
+        orbit::Renderer rr(zero);
+    }, "size must be within"));
+    EXPECT(throws<orbit::ArgumentError>([&] { r.unload(9999); }, "unknown mesh handle"));
+
+    // Import: a real TORCS car, isolated in the helper, textured.
+    const std::string car = std::string(ORBIT_TORCS_DIR) + "/155-DTM/155-DTM.acc";
+    struct stat st{};
+    if (stat(car.c_str(), &st) == 0) {
+        orbit::MeshData c = orbit::import_mesh_isolated(car, ORBIT_IMPORT_HELPER, 60);
+        EXPECT(c.triangle_count() > 500);
+        EXPECT(!c.textures.empty());
+        orbit::prepare_mesh(c, orbit::ImportOptions{}, car);
+        const uint32_t ch = r.add_mesh(c);
+        orbit::OrbitRequest cr = req;
+        cr.meshes = {ch};
+        std::vector<uint8_t> cp(r.output_size(cr));
+        r.render_orbits(cr, cp.data(), cp.size());
+        EXPECT(coverage(cp, 1, 32) > coverage(cp, 0, 32));
+    } else {
+        std::printf("note: %s not present, TORCS import not tested here (pytest covers it)\n", car.c_str());
+    }
+    EXPECT(throws<orbit::RenderError>([&] { orbit::import_mesh_isolated("/nonexistent.obj", ORBIT_IMPORT_HELPER, 5); },
+                                      "no such file"));
+
+    std::printf(failures ? "%d check(s) failed\n" : "all checks passed\n", failures);
+    return failures ? 1 : 0;
+}

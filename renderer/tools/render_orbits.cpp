@@ -1,0 +1,389 @@
+// render_orbits: write a static dataset of turntable orbits (the baseline that live rendering
+// replaces). See --help.
+#include <dirent.h>
+#include <limits.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "orbit/check.hpp"
+#include "orbit/renderer.hpp"
+
+namespace {
+
+const char* kUsage = R"(usage: render_orbits [options] -o OUT MESH_OR_DIR...
+
+Render turntable orbits of meshes into a static dataset: one PNG per view and a
+labels.csv (image,mesh,elevation,azimuth) that orbitnet's static dataset reads.
+
+Directories are searched recursively for every mesh format assimp reads
+(OBJ, glTF/GLB, AC3D, PLY, FBX, DAE, 3DS, STL, ...); ShapeNetCore trees
+(<synset>/<id>/models/model_normalized.obj) and TORCS car folders work as they
+are (TORCS' lower levels of detail, NAME-lodN.acc, are skipped).
+
+options:
+  -o, --out DIR          output directory (created; required)
+  --size N               image size in pixels, H = W (default 64)
+  --azimuths K           views per orbit, every 360/K degrees (default 36)
+  --elevations SPEC      degrees: START:STOP:STEP (inclusive) or a comma list
+                         (default -10:50:10, the paper's set)
+  --start-azimuth DEG    azimuth of orbit index 0 (default 0)
+  --backend NAME         auto | egl | egl-device | egl-surfaceless | osmesa
+                         (default auto; ORBITNET_GL_BACKEND applies when not given)
+  --device N             EGL device index (default: the first hardware GPU)
+  --samples N            MSAA samples (default 4; 1 disables anti-aliasing)
+  --distance D           camera distance in bounding-sphere radii (default 3)
+  --fov DEG              vertical field of view (default 40)
+  --up AXIS              the files' up axis, e.g. +y (default auto: per format)
+  --forward AXIS         the files' front axis, e.g. -z (default auto: per format)
+  --batch N              meshes rendered per call (default 8)
+  --timeout S            kill an import that takes longer (default 60)
+  --import-helper PATH   the orbit_import executable (default: next to this one)
+  --include-lods         also render TORCS NAME-lodN.acc files
+  -q, --quiet            no progress output
+  --info                 print the GL backend and renderer in use, then exit
+  -h, --help             show this help
+
+Axes: z up, car front +x; at azimuth 0 the camera faces the car's front and the
+object turns counter-clockwise seen from above. A mesh that fails to import is
+reported and skipped; the exit status is then 1. Bad options give status 2.
+)";
+
+struct Options {
+    std::string out;
+    int size = 64, azimuths = 36, samples = 4, batch = 8, device = -1;
+    std::vector<float> elevations{-10, 0, 10, 20, 30, 40, 50};
+    float start_azimuth = 0, distance = 3, fov = 40;
+    std::string backend = "auto", up = "auto", forward = "auto", helper;
+    double timeout = 60;
+    bool include_lods = false, quiet = false, info = false;
+    std::vector<std::string> inputs;
+};
+
+[[noreturn]] void usage_error(const std::string& msg) {
+    std::fprintf(stderr, "render_orbits: %s\n(see render_orbits --help)\n", msg.c_str());
+    std::exit(2);
+}
+
+double parse_number(const std::string& s, const std::string& opt) {
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || *end != '\0' || !std::isfinite(v)) usage_error(opt + " needs a number, got '" + s + "'");
+    return v;
+}
+
+int parse_int(const std::string& s, const std::string& opt) {
+    const double v = parse_number(s, opt);
+    if (v != std::floor(v) || std::abs(v) > INT_MAX) usage_error(opt + " needs an integer, got '" + s + "'");
+    return int(v);
+}
+
+std::vector<float> parse_elevations(const std::string& spec) {
+    std::vector<float> out;
+    if (spec.find(':') != std::string::npos) {
+        std::stringstream ss(spec);
+        std::string a, b, c;
+        std::getline(ss, a, ':');
+        std::getline(ss, b, ':');
+        std::getline(ss, c, ':');
+        const double lo = parse_number(a, "--elevations"), hi = parse_number(b, "--elevations");
+        const double step = c.empty() ? 10.0 : parse_number(c, "--elevations");
+        if (step <= 0 || hi < lo) usage_error("--elevations START:STOP:STEP needs STOP >= START and STEP > 0");
+        for (int i = 0; lo + i * step <= hi + 1e-6 && i < 10000; ++i) out.push_back(float(lo + i * step));
+    } else {
+        std::stringstream ss(spec);
+        std::string item;
+        while (std::getline(ss, item, ',')) out.push_back(float(parse_number(item, "--elevations")));
+    }
+    if (out.empty()) usage_error("--elevations is empty");
+    return out;
+}
+
+Options parse(int argc, char** argv) {
+    Options o;
+    for (int i = 1; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto value = [&]() -> std::string {
+            if (i + 1 >= argc) usage_error(a + " needs a value");
+            return argv[++i];
+        };
+        if (a == "-h" || a == "--help") {
+            std::fputs(kUsage, stdout);
+            std::exit(0);
+        } else if (a == "-o" || a == "--out") o.out = value();
+        else if (a == "--size") o.size = parse_int(value(), a);
+        else if (a == "--azimuths") o.azimuths = parse_int(value(), a);
+        else if (a == "--elevations") o.elevations = parse_elevations(value());
+        else if (a == "--start-azimuth") o.start_azimuth = float(parse_number(value(), a));
+        else if (a == "--backend") o.backend = value();
+        else if (a == "--device") o.device = parse_int(value(), a);
+        else if (a == "--samples") o.samples = parse_int(value(), a);
+        else if (a == "--distance") o.distance = float(parse_number(value(), a));
+        else if (a == "--fov") o.fov = float(parse_number(value(), a));
+        else if (a == "--up") o.up = value();
+        else if (a == "--forward") o.forward = value();
+        else if (a == "--batch") o.batch = parse_int(value(), a);
+        else if (a == "--timeout") o.timeout = parse_number(value(), a);
+        else if (a == "--import-helper") o.helper = value();
+        else if (a == "--include-lods") o.include_lods = true;
+        else if (a == "-q" || a == "--quiet") o.quiet = true;
+        else if (a == "--info") o.info = true;
+        else if (!a.empty() && a[0] == '-' && a != "-") usage_error("unknown option " + a);
+        else o.inputs.push_back(a);
+    }
+    if (o.info) return o;
+    if (o.out.empty()) usage_error("-o OUT is required");
+    if (o.inputs.empty()) usage_error("no mesh file or directory given");
+    if (o.size < 1 || o.size > 4096) usage_error("--size must be within [1, 4096], got " + std::to_string(o.size));
+    if (o.azimuths < 1) usage_error("--azimuths must be at least 1, got " + std::to_string(o.azimuths));
+    if (o.batch < 1) usage_error("--batch must be at least 1");
+    if (o.timeout <= 0) usage_error("--timeout must be positive");
+    for (float e : o.elevations)
+        if (e < -90 || e > 90) usage_error("elevations must be within [-90, 90] degrees, got " + std::to_string(e));
+    return o;
+}
+
+bool is_dir(const std::string& p) {
+    struct stat st{};
+    return stat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+std::string lower_ext(const std::string& p) {
+    const auto dot = p.find_last_of('.');
+    const auto slash = p.find_last_of('/');
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+    std::string e = p.substr(dot + 1);
+    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+    return e;
+}
+
+bool is_mesh_file(const std::string& name, bool include_lods) {
+    static const char* exts[] = {"obj", "gltf", "glb", "ac", "acc", "ac3d", "ply", "fbx", "dae", "3ds",
+                                 "stl", "off", "blend", "x", "lwo", "lws", "ms3d", "md2", "md3", "md5mesh",
+                                 "cob", "irr", "irrmesh", "ifc", "nff", "raw", "smd", "ter", "xgl", "zgl",
+                                 "ogex", "q3o", "q3s", "mdl", "hmp", "ase", "ask", "b3d", "bvh", "csm",
+                                 "dxf", "3d", "lxo", "m3d", "mesh", "ndo", "pk3", "x3d", "3mf", "amf"};
+    const std::string e = lower_ext(name);
+    if (std::find_if(std::begin(exts), std::end(exts), [&](const char* x) { return e == x; }) == std::end(exts))
+        return false;
+    if (!include_lods && (e == "acc" || e == "ac")) {
+        const auto pos = name.rfind("-lod");
+        if (pos != std::string::npos && pos + 4 < name.size() && std::isdigit(static_cast<unsigned char>(name[pos + 4])))
+            return false;
+    }
+    return true;
+}
+
+void collect(const std::string& dir, bool include_lods, std::vector<std::string>& out) {
+    DIR* d = opendir(dir.c_str());
+    if (!d) return;
+    std::vector<std::string> names;
+    while (dirent* e = readdir(d)) {
+        const std::string n = e->d_name;
+        if (n != "." && n != "..") names.push_back(n);
+    }
+    closedir(d);
+    std::sort(names.begin(), names.end());
+    for (const auto& n : names) {
+        const std::string p = dir + "/" + n;
+        if (is_dir(p)) collect(p, include_lods, out);
+        else if (is_mesh_file(n, include_lods)) out.push_back(p);
+    }
+}
+
+/// Dataset-wide mesh id: path under the given root without extension, '/' -> '__';
+/// ShapeNet's <synset>/<id>/models/model_normalized.obj becomes <synset>__<id>.
+std::string mesh_id(const std::string& root, const std::string& path) {
+    std::string rel = path;
+    if (!root.empty() && path.compare(0, root.size(), root) == 0) rel = path.substr(root.size());
+    while (!rel.empty() && rel[0] == '/') rel.erase(0, 1);
+    const std::string shapenet = "/models/model_normalized.";
+    if (auto p = rel.find(shapenet); p != std::string::npos) rel = rel.substr(0, p);
+    else if (auto dot = rel.find_last_of('.'); dot != std::string::npos && dot > rel.find_last_of('/') + 0)
+        rel = rel.substr(0, dot);
+    if (rel.empty()) {
+        const auto slash = path.find_last_of('/');
+        rel = path.substr(slash == std::string::npos ? 0 : slash + 1);
+        if (auto dot = rel.find_last_of('.'); dot != std::string::npos) rel = rel.substr(0, dot);
+    }
+    std::string id;
+    for (char c : rel) {
+        if (c == '/') id += "__";
+        else if (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') id += c;
+        else id += '_';
+    }
+    return id;
+}
+
+bool make_dirs(const std::string& path) {
+    std::string cur;
+    std::stringstream ss(path);
+    std::string part;
+    if (!path.empty() && path[0] == '/') cur = "/";
+    while (std::getline(ss, part, '/')) {
+        if (part.empty()) continue;
+        cur += part + "/";
+        if (mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST) return false;
+    }
+    return is_dir(path);
+}
+
+std::string self_dir() {
+    char buf[PATH_MAX];
+    const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
+    if (n <= 0) return ".";
+    buf[n] = '\0';
+    std::string p(buf);
+    return p.substr(0, p.find_last_of('/'));
+}
+
+std::string fmt_angle(float a) {
+    std::ostringstream os;
+    os << std::fixed << std::setprecision(std::abs(a - std::round(a)) < 1e-4 ? 0 : 2) << a;
+    return os.str();
+}
+
+struct Item {
+    std::string path, id;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    const Options o = parse(argc, argv);
+    try {
+        orbit::RendererOptions ro;
+        ro.size = o.size;
+        ro.samples = o.samples;
+        ro.context.backend = orbit::parse_backend(o.backend);
+        ro.context.device = o.device;
+        orbit::Renderer renderer(ro);
+        const auto& ci = renderer.context_info();
+        if (o.info || !o.quiet)
+            std::fprintf(stderr, "render_orbits: backend %s%s%s, GL_RENDERER %s, GL_VERSION %s\n",
+                         ci.backend.c_str(), ci.device.empty() ? "" : " device ", ci.device.c_str(),
+                         ci.gl_renderer.c_str(), ci.gl_version.c_str());
+        if (o.info) return 0;
+
+        std::vector<Item> items;
+        for (const auto& in : o.inputs) {
+            std::string root = in;
+            while (root.size() > 1 && root.back() == '/') root.pop_back();
+            if (is_dir(root)) {
+                std::vector<std::string> files;
+                collect(root, o.include_lods, files);
+                if (files.empty()) std::fprintf(stderr, "render_orbits: warning: no mesh files under %s\n", root.c_str());
+                for (auto& f : files) items.push_back({f, mesh_id(root, f)});
+            } else {
+                items.push_back({root, mesh_id("", root)});
+            }
+        }
+        if (!make_dirs(o.out + "/images")) {
+            std::fprintf(stderr, "render_orbits: cannot create output directory %s: %s\n", o.out.c_str(),
+                         std::strerror(errno));
+            return 2;
+        }
+        const std::string helper = !o.helper.empty() ? o.helper
+                                   : std::getenv("ORBITNET_IMPORT_HELPER") ? std::getenv("ORBITNET_IMPORT_HELPER")
+                                   : self_dir() + "/orbit_import";
+
+        std::ofstream labels(o.out + "/labels.csv");
+        labels << "image,mesh,elevation,azimuth,source\n";
+        std::vector<float> offsets(size_t(o.azimuths));
+        for (int k = 0; k < o.azimuths; ++k) offsets[size_t(k)] = float(360.0 * k / o.azimuths);
+        const size_t E = o.elevations.size(), K = offsets.size();
+        const size_t view_bytes = size_t(o.size) * o.size * 4;
+        std::vector<std::string> failed;
+        size_t done = 0, images = 0;
+        const auto t0 = std::chrono::steady_clock::now();
+
+        for (size_t start = 0; start < items.size(); start += size_t(o.batch)) {
+            const size_t end = std::min(items.size(), start + size_t(o.batch));
+            std::vector<uint32_t> handles;
+            std::vector<const Item*> ok;
+            for (size_t i = start; i < end; ++i) {
+                try {
+                    orbit::ImportOptions io;
+                    io.up = o.up;
+                    io.forward = o.forward;
+                    orbit::MeshData mesh = orbit::import_mesh_isolated(items[i].path, helper, o.timeout);
+                    orbit::prepare_mesh(mesh, io, items[i].path);
+                    for (const auto& w : mesh.warnings)
+                        std::fprintf(stderr, "render_orbits: warning: %s: %s\n", items[i].path.c_str(), w.c_str());
+                    handles.push_back(renderer.add_mesh(mesh));
+                    ok.push_back(&items[i]);
+                } catch (const std::exception& e) {
+                    std::fprintf(stderr, "render_orbits: error: %s\n", e.what());
+                    failed.push_back(items[i].path);
+                }
+            }
+            if (!handles.empty()) {
+                orbit::OrbitRequest req;
+                req.meshes = handles;
+                req.elevations = o.elevations;
+                req.num_elevations = int(E);
+                req.azimuth_offsets = offsets;
+                req.start_azimuths.assign(handles.size(), o.start_azimuth);
+                req.camera.distance = o.distance;
+                req.camera.fov = o.fov;
+                std::vector<uint8_t> pixels(renderer.output_size(req));
+                renderer.render_orbits(req, pixels.data(), pixels.size());
+                for (size_t b = 0; b < handles.size(); ++b) {
+                    const std::string dir = o.out + "/images/" + ok[b]->id;
+                    if (!make_dirs(dir)) throw orbit::RenderError("cannot create " + dir);
+                    for (size_t e = 0; e < E; ++e)
+                        for (size_t k = 0; k < K; ++k) {
+                            const float az = std::fmod(o.start_azimuth + offsets[k] + 360.f * 1000, 360.f);
+                            const std::string name = "e" + fmt_angle(o.elevations[e]) + "_a" + fmt_angle(az) + ".png";
+                            orbit::write_image(dir + "/" + name, &pixels[((b * E + e) * K + k) * view_bytes],
+                                               o.size, o.size, 4);
+                            labels << "images/" << ok[b]->id << "/" << name << "," << ok[b]->id << ","
+                                   << o.elevations[e] << "," << az << "," << ok[b]->path << "\n";
+                            ++images;
+                        }
+                    renderer.unload(handles[b]);
+                }
+            }
+            done = end;
+            if (!o.quiet) {
+                const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                std::fprintf(stderr, "\rrender_orbits: %zu/%zu meshes, %zu images, %.1f s", done, items.size(),
+                             images, s);
+                if (done == items.size()) std::fprintf(stderr, "\n");
+            }
+        }
+        labels.close();
+        if (!labels) throw orbit::RenderError("cannot write " + o.out + "/labels.csv");
+        std::ofstream meta(o.out + "/dataset.json");
+        meta << "{\n  \"format\": \"orbitnet-static-1\",\n  \"size\": " << o.size << ",\n  \"azimuths\": " << o.azimuths
+             << ",\n  \"start_azimuth\": " << o.start_azimuth << ",\n  \"elevations\": [";
+        for (size_t e = 0; e < E; ++e) meta << (e ? ", " : "") << o.elevations[e];
+        meta << "],\n  \"distance\": " << o.distance << ",\n  \"fov\": " << o.fov << ",\n  \"samples\": "
+             << renderer.samples() << ",\n  \"meshes\": " << (items.size() - failed.size()) << ",\n  \"failed\": "
+             << failed.size() << ",\n  \"images\": " << images << ",\n  \"backend\": \"" << ci.backend
+             << "\",\n  \"gl_renderer\": \"" << ci.gl_renderer << "\"\n}\n";
+        if (!failed.empty()) {
+            std::fprintf(stderr, "render_orbits: %zu of %zu meshes failed:\n", failed.size(), items.size());
+            for (const auto& f : failed) std::fprintf(stderr, "  %s\n", f.c_str());
+            return 1;
+        }
+        return 0;
+    } catch (const orbit::ArgumentError& e) {
+        std::fprintf(stderr, "render_orbits: %s\n", e.what());
+        return 2;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "render_orbits: error: %s\n", e.what());
+        return 1;
+    }
+}

@@ -1,0 +1,57 @@
+#version 430 core
+// One instance per view. The view's parameters come from u_views (7 RGBA32F texels per slot):
+//   0..3  view-projection matrix columns (camera at the view's elevation)
+//   4     (cos azimuth, sin azimuth, ambient, diffuse)
+//   5     (direction towards the light, world, xyz; specular)
+//   6     (camera position, world, xyz; unused)
+// Views are tiles of a column framebuffer; slot s covers rows [s*H, (s+1)*H) counted from the
+// bottom, drawn upside down so that glReadPixels yields (view, row from the top, column, RGBA).
+
+layout(location = 0) in vec3 a_position;
+layout(location = 1) in vec3 a_normal;
+layout(location = 2) in vec2 a_uv;
+layout(location = 3) in vec4 a_color;
+layout(location = 4) in uint a_material;
+layout(location = 5) in uint a_slot;  // per instance; baseInstance selects the first slot
+
+uniform samplerBuffer u_views;
+uniform int u_views_in_pass;
+
+out vec3 v_world;
+out vec3 v_normal;
+out vec2 v_uv;
+out vec4 v_color;
+flat out uint v_material;
+flat out int v_slot;
+out float gl_ClipDistance[4];
+
+void main() {
+    int slot = int(a_slot);
+    int t = slot * 7;
+    mat4 view_projection = mat4(texelFetch(u_views, t), texelFetch(u_views, t + 1),
+                                texelFetch(u_views, t + 2), texelFetch(u_views, t + 3));
+    vec4 turn = texelFetch(u_views, t + 4);
+    float c = turn.x, s = turn.y;
+    // Turntable: rotate the object about +z by its azimuth.
+    vec3 p = vec3(c * a_position.x - s * a_position.y, s * a_position.x + c * a_position.y, a_position.z);
+    vec3 n = vec3(c * a_normal.x - s * a_normal.y, s * a_normal.x + c * a_normal.y, a_normal.z);
+    vec4 clip = view_projection * vec4(p, 1.0);
+
+    // Keep each view inside its own tile.
+    gl_ClipDistance[0] = clip.w + clip.x;
+    gl_ClipDistance[1] = clip.w - clip.x;
+    gl_ClipDistance[2] = clip.w + clip.y;
+    gl_ClipDistance[3] = clip.w - clip.y;
+
+    // Flip vertically and move into the slot's tile of the column.
+    float inv = 1.0 / float(u_views_in_pass);
+    clip.y = (clip.w - clip.y) * inv + clip.w * (2.0 * float(slot) * inv - 1.0);
+    gl_Position = clip;
+
+    v_world = p;
+    v_normal = n;
+    v_uv = a_uv;
+    v_color = a_color;
+    v_material = a_material;
+    v_slot = slot;
+}
