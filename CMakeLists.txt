@@ -3,7 +3,12 @@ project(orbitnet VERSION 0.1.0 LANGUAGES CXX)
 
 option(ORBIT_WITH_OSMESA "Build the OSMesa fallback backend (loaded at run time)" ON)
 option(ORBIT_BUILD_TESTS "Build the C++ tests (ctest)" OFF)
-option(ORBIT_BUILD_PYTHON "Build the Python module orbitnet._render" ${SKBUILD})
+if(DEFINED SKBUILD)
+  set(_orbit_python_default ON)
+else()
+  set(_orbit_python_default OFF)
+endif()
+option(ORBIT_BUILD_PYTHON "Build the Python module orbitnet._render" ${_orbit_python_default})
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -137,6 +137,23 @@ void prepare_mesh(MeshData& mesh, const ImportOptions& options, const std::strin
     }
 }
 
+void generate_normals(MeshData& mesh) {
+    for (Vertex& v : mesh.vertices) v.normal[0] = v.normal[1] = v.normal[2] = 0.f;
+    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+        const uint32_t ia = mesh.indices[t], ib = mesh.indices[t + 1], ic = mesh.indices[t + 2];
+        if (ia >= mesh.vertices.size() || ib >= mesh.vertices.size() || ic >= mesh.vertices.size()) continue;
+        const float* a = mesh.vertices[ia].position;
+        const float* b = mesh.vertices[ib].position;
+        const float* c = mesh.vertices[ic].position;
+        const float e1[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+        const float e2[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+        const float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                            e1[0] * e2[1] - e1[1] * e2[0]};  // length = 2 * area
+        for (uint32_t i : {ia, ib, ic})
+            for (int k = 0; k < 3; ++k) mesh.vertices[i].normal[k] += n[k];
+    }
+}
+
 // ---- wire format -------------------------------------------------------------------------
 
 namespace {

@@ -159,13 +159,12 @@ bool finite(float v) { return std::isfinite(v); }
 struct Renderer::Impl {
     const GL& gl;
     pid_t pid;
-    int size, samples, texture_size, texture_levels;
+    int size, samples, supersample, texture_size, texture_levels;
     int max_views_per_pass = 1, allocated_views = 0;
 
     GLuint program = 0, vao = 0;
     GLuint vbo = 0, ibo = 0, slot_vbo = 0, indirect = 0;
     GLuint view_buf = 0, view_tex = 0, material_buf = 0, material_tex = 0, texture_array = 0;
-    GLuint fbo_ms = 0, rb_color_ms = 0, rb_depth = 0, fbo_resolve = 0, rb_color = 0;
     GLint loc_views_in_pass = -1;
 
     RangeAllocator vertices, indices, materials, layers;
@@ -309,37 +308,53 @@ struct Renderer::Impl {
         check_gl("texture array growth");
     }
 
+    /// One framebuffer of the chain: draw (maybe multisampled) -> resolve -> 2x downsamples.
+    struct Target {
+        GLuint fbo = 0, color = 0;
+        int tile = 0;  ///< Tile size in pixels.
+        int samples = 1;
+    };
+    std::vector<Target> chain;
+    GLuint depth = 0;
+
+    /// (Re)allocate the chain for `views` tiles. The first target is drawn into; each further
+    /// one is a blit: a multisample resolve, then 2:1 GL_LINEAR blits, which average exactly the
+    /// 2x2 block under each output pixel (an exact box filter for the supersampled views).
     void ensure_framebuffer(int views) {
         if (views <= allocated_views) return;
-        const int w = size, h = size * views;
-        if (!fbo_resolve) {
-            gl.GenFramebuffers(1, &fbo_resolve);
-            gl.GenRenderbuffers(1, &rb_color);
-            gl.GenRenderbuffers(1, &rb_depth);
-            if (samples > 1) {
-                gl.GenFramebuffers(1, &fbo_ms);
-                gl.GenRenderbuffers(1, &rb_color_ms);
+        if (chain.empty()) {
+            const int render = size * supersample;
+            chain.push_back({0, 0, render, samples});
+            if (samples > 1) chain.push_back({0, 0, render, 1});
+            for (int t = render / 2; t >= size; t /= 2) chain.push_back({0, 0, t, 1});
+            for (Target& t : chain) {
+                gl.GenFramebuffers(1, &t.fbo);
+                gl.GenRenderbuffers(1, &t.color);
             }
+            gl.GenRenderbuffers(1, &depth);
         }
-        gl.BindRenderbuffer(GL_RENDERBUFFER, rb_color);
-        gl.RenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, w, h);
-        gl.BindRenderbuffer(GL_RENDERBUFFER, rb_depth);
-        if (samples > 1)
-            gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, w, h);
-        else
-            gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
-        gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_resolve);
-        gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb_color);
-        if (samples > 1) {
-            gl.BindRenderbuffer(GL_RENDERBUFFER, rb_color_ms);
-            gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, w, h);
-            gl.BindFramebuffer(GL_FRAMEBUFFER, fbo_ms);
-            gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, rb_color_ms);
+        for (size_t i = 0; i < chain.size(); ++i) {
+            const Target& t = chain[i];
+            const int w = t.tile, h = t.tile * views;
+            gl.BindRenderbuffer(GL_RENDERBUFFER, t.color);
+            if (t.samples > 1)
+                gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, t.samples, GL_RGBA8, w, h);
+            else
+                gl.RenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, w, h);
+            gl.BindFramebuffer(GL_FRAMEBUFFER, t.fbo);
+            gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, t.color);
+            if (i == 0) {
+                gl.BindRenderbuffer(GL_RENDERBUFFER, depth);
+                if (t.samples > 1)
+                    gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, t.samples, GL_DEPTH_COMPONENT24, w, h);
+                else
+                    gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
+                gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
+            }
+            const GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+            ORBIT_CHECK(status == GL_FRAMEBUFFER_COMPLETE, "framebuffer of ", w, "x", h, " with ",
+                        t.samples, " samples is incomplete (status 0x", std::hex, status, ")");
         }
-        gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, rb_depth);
-        const GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
-        ORBIT_CHECK(status == GL_FRAMEBUFFER_COMPLETE, "framebuffer of ", w, "x", h, " with ",
-                    samples, " samples is incomplete (status 0x", std::hex, status, ")");
         allocated_views = views;
         check_gl("framebuffer allocation");
     }
@@ -351,12 +366,11 @@ struct Renderer::Impl {
         const GLuint textures[] = {view_tex, material_tex, texture_array};
         for (GLuint t : textures)
             if (t) gl.DeleteTextures(1, &t);
-        const GLuint fbos[] = {fbo_ms, fbo_resolve};
-        for (GLuint f : fbos)
-            if (f) gl.DeleteFramebuffers(1, &f);
-        const GLuint rbs[] = {rb_color_ms, rb_depth, rb_color};
-        for (GLuint r : rbs)
-            if (r) gl.DeleteRenderbuffers(1, &r);
+        for (const Target& t : chain) {
+            gl.DeleteFramebuffers(1, &t.fbo);
+            gl.DeleteRenderbuffers(1, &t.color);
+        }
+        if (depth) gl.DeleteRenderbuffers(1, &depth);
         if (vao) gl.DeleteVertexArrays(1, &vao);
         if (program) gl.DeleteProgram(program);
     }
@@ -367,6 +381,8 @@ Renderer::Renderer(const RendererOptions& options) : options_(options) {
                     options.size);
     ORBIT_CHECK_ARG(options.samples >= 1 && options.samples <= 64, "samples must be within [1, 64], got ",
                     options.samples);
+    ORBIT_CHECK_ARG(options.supersample == 1 || options.supersample == 2 || options.supersample == 4,
+                    "supersample must be 1, 2 or 4, got ", options.supersample);
     ORBIT_CHECK_ARG(options.texture_size >= 1 && options.texture_size <= 4096 &&
                         (options.texture_size & (options.texture_size - 1)) == 0,
                     "texture_size must be a power of two within [1, 4096], got ", options.texture_size);
@@ -381,6 +397,7 @@ Renderer::Renderer(const RendererOptions& options) : options_(options) {
     gl.GetIntegerv(GL_MAX_SAMPLES, &max_samples);
     samples_ = std::max(1, std::min(options.samples, int(max_samples)));
     d.samples = samples_;
+    d.supersample = options.supersample;
     d.texture_size = options.texture_size;
     d.texture_levels = 1;
     while ((options.texture_size >> d.texture_levels) > 0) ++d.texture_levels;
@@ -392,8 +409,11 @@ Renderer::Renderer(const RendererOptions& options) : options_(options) {
     const int max_h = std::min({max_fb_h > 0 ? max_fb_h : max_rb, max_rb, dims[1]});
     // Also bound the multisample framebuffer's memory (colour + depth, 8 bytes a sample).
     const size_t budget = size_t(512) << 20;
-    const size_t per_view = size_t(d.size) * d.size * samples_ * 8;
-    d.max_views_per_pass = std::max(1, std::min(max_h / d.size, int(budget / per_view)));
+    const int render = d.size * d.supersample;
+    const size_t per_view = size_t(render) * render * (samples_ * 8 + 8);
+    d.max_views_per_pass = std::max(1, std::min(max_h / render, int(budget / per_view)));
+    ORBIT_CHECK_ARG(max_h / render >= 1, "size x supersample = ", render,
+                    " exceeds the largest framebuffer (", max_h, " pixels)");
 
     try {
         d.init_program();
@@ -668,22 +688,24 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
         gl.BufferData(GL_DRAW_INDIRECT_BUFFER, GLsizeiptr(commands.size() * sizeof(DrawCommand)),
                       commands.data(), GL_STREAM_DRAW);
 
-        const GLsizei h = GLsizei(n) * d.size;
-        gl.BindFramebuffer(GL_FRAMEBUFFER, d.samples > 1 ? d.fbo_ms : d.fbo_resolve);
-        gl.Viewport(0, 0, d.size, h);
+        const Impl::Target& first_target = d.chain.front();
+        gl.BindFramebuffer(GL_FRAMEBUFFER, first_target.fbo);
+        gl.Viewport(0, 0, first_target.tile, GLsizei(n) * first_target.tile);
         gl.Uniform1i(d.loc_views_in_pass, GLint(n));
         gl.ClearColor(0.f, 0.f, 0.f, 0.f);
         gl.ClearDepth(1.0);
         gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
         gl.MultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr, GLsizei(commands.size()), 0);
-        if (d.samples > 1) {
-            gl.BindFramebuffer(GL_READ_FRAMEBUFFER, d.fbo_ms);
-            gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, d.fbo_resolve);
-            gl.BlitFramebuffer(0, 0, d.size, h, 0, 0, d.size, h, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+        for (size_t i = 1; i < d.chain.size(); ++i) {
+            const Impl::Target &src = d.chain[i - 1], &dst = d.chain[i];
+            gl.BindFramebuffer(GL_READ_FRAMEBUFFER, src.fbo);
+            gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, dst.fbo);
+            gl.BlitFramebuffer(0, 0, src.tile, GLint(n) * src.tile, 0, 0, dst.tile, GLint(n) * dst.tile,
+                               GL_COLOR_BUFFER_BIT, src.tile == dst.tile ? GL_NEAREST : GL_LINEAR);
         }
-        gl.BindFramebuffer(GL_READ_FRAMEBUFFER, d.fbo_resolve);
+        gl.BindFramebuffer(GL_READ_FRAMEBUFFER, d.chain.back().fbo);
         gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-        gl.ReadPixels(0, 0, d.size, h, GL_RGBA, GL_UNSIGNED_BYTE, out + first * view_bytes);
+        gl.ReadPixels(0, 0, d.size, GLsizei(n) * d.size, GL_RGBA, GL_UNSIGNED_BYTE, out + first * view_bytes);
         d.check_gl("orbit rendering");
     }
     gl.BindFramebuffer(GL_FRAMEBUFFER, 0);

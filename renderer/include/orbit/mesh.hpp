@@ -113,6 +113,9 @@ MeshData import_mesh_isolated(const std::string& path, const std::string& helper
  */
 void prepare_mesh(MeshData& mesh, const ImportOptions& options, const std::string& path);
 
+/// Area-weighted smooth vertex normals from the faces (for meshes given without normals).
+void generate_normals(MeshData& mesh);
+
 /// Serialise for the isolated importer's pipe (same machine, same build: raw layout).
 std::vector<uint8_t> serialize_mesh(const MeshData& mesh);
 /// Inverse of serialize_mesh(); throws RenderError on a truncated or corrupt blob.

@@ -17,8 +17,8 @@
  * tile clipped by gl_ClipDistance; every mesh is one command of a single glMultiDrawElementsIndirect
  * with one instance per view. The column's memory order is exactly (view, row, column, channel),
  * so glReadPixels writes straight into the caller's buffer. A framebuffer holds up to
- * GL_MAX_FRAMEBUFFER_HEIGHT / H views (256 at 64x64 on llvmpipe); larger calls take
- * ceil(views / 256) passes of one draw, one resolve and one readback each.
+ * GL_MAX_FRAMEBUFFER_HEIGHT / (H x supersample) views (128 at 64x64, supersample 2, on llvmpipe);
+ * larger calls take several passes of one draw, one box-filter blit and one readback each.
  */
 #include <cstdint>
 #include <map>
@@ -52,7 +52,11 @@ struct Camera {
 /// Creation options of a Renderer.
 struct RendererOptions {
     int size = 64;            ///< H = W of every view.
-    int samples = 4;          ///< MSAA samples (1 = no anti-aliasing).
+    /// Anti-aliasing by supersampling: views are drawn at size x supersample and box-filtered
+    /// down (1, 2 or 4). 2 (4 samples a pixel) is the default: on llvmpipe it costs about 1.7x
+    /// while 4x MSAA costs about 5x.
+    int supersample = 2;
+    int samples = 1;          ///< MSAA samples of the drawn framebuffer (1 = none).
     int texture_size = 256;   ///< Textures are resampled to this square size on upload.
     ContextOptions context;
 };
@@ -108,6 +112,7 @@ public:
     RendererStats stats() const;
     int size() const { return options_.size; }
     int samples() const { return samples_; }
+    int supersample() const { return options_.supersample; }
 
 private:
     struct Impl;

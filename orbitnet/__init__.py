@@ -1,0 +1,17 @@
+"""orbitnet: car-pose differences from generated orbits (Kicanaoglu et al., BMVC 2018).
+
+A headless C++ renderer (``orbitnet.render``) streams batched turntable orbits into numpy so
+that the orbit network (``orbitnet.model``) trains on orbits rendered on demand.
+"""
+from ._version import __version__
+
+__all__ = ["__version__", "RenderError", "Renderer"]
+
+
+def __getattr__(name):
+    # Lazy: importing orbitnet.model must not need the compiled renderer (or a GL driver).
+    if name in ("Renderer", "RenderError"):
+        from . import render
+
+        return getattr(render, name)
+    raise AttributeError(f"module 'orbitnet' has no attribute {name!r}")

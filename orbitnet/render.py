@@ -1,0 +1,385 @@
+"""Batched, headless turntable-orbit rendering (the Python face of the C++ renderer).
+
+Conventions (shared with the C++ core and ``render_orbits``):
+
+* World: right-handed, **z up**. Meshes are centred on their bounding-box centre and scaled to a
+  unit bounding sphere. Canonical car pose: front towards +x, left side towards +y.
+* Azimuth: the object's rotation about +z, counter-clockwise seen from above, in degrees. The
+  camera sits on the +x side, so at azimuth 0 it faces the car's front and at 90 its right side.
+* Elevation: the camera's angle above the ground plane, degrees in [-90, 90].
+* Images: uint8 RGBA, shape ``(B, E, K, H, W, 4)``, row 0 the top of the image. RGB is the
+  shaded colour over black (premultiplied by coverage) and alpha is coverage, so compositing on
+  a background is ``rgb + (1 - alpha) * background`` (see :func:`composite`).
+
+Example
+-------
+>>> from orbitnet.render import Renderer
+>>> r = Renderer(size=64)
+>>> car = r.load("car.obj")
+>>> imgs = r.render_orbits([car], azimuths=36, elevations=[-10, 20, 50])
+>>> imgs.shape
+(1, 3, 36, 64, 64, 4)
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Mapping, Sequence, Union
+
+import numpy as np
+
+from . import _render
+from ._render import RenderError
+
+__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite",
+           "list_egl_devices", "import_helper_path"]
+
+
+class RenderWarning(UserWarning):
+    """A non-fatal problem while loading a mesh (a missing texture, for example)."""
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Ambient + one directional light, fixed in the world while the object turns.
+
+    ``azimuth``/``elevation`` give the direction towards the light in degrees. ``jitter`` in
+    [0, 1] varies the light per object (direction up to +-90/+-30 degrees, ambient +-0.15,
+    diffuse x(1 +- 0.3)), reproducibly from the ``seed`` of :meth:`Renderer.render_orbits`.
+    """
+
+    ambient: float = 0.35
+    diffuse: float = 0.75
+    specular: float = 0.15
+    azimuth: float = 30.0
+    elevation: float = 50.0
+    jitter: float = 0.0
+
+
+@dataclass(frozen=True)
+class MeshRef:
+    """A mesh resident in one :class:`Renderer`'s GPU cache."""
+
+    handle: int
+    name: str
+    triangles: int
+    textures: int
+
+    def __int__(self) -> int:
+        return self.handle
+
+
+MeshLike = Union[MeshRef, int]
+
+
+def import_helper_path() -> str:
+    """Path of the ``orbit_import`` executable that isolates assimp in a child process.
+
+    ``ORBITNET_IMPORT_HELPER`` overrides the copy shipped inside the package.
+    """
+    env = os.environ.get("ORBITNET_IMPORT_HELPER")
+    if env:
+        return env
+    # Beside the compiled module (in an editable install that is site-packages, not the sources).
+    return str(Path(_render.__file__).resolve().parent / "bin" / "orbit_import")
+
+
+def list_egl_devices() -> list[str]:
+    """Descriptions of the EGL devices this process can see (``software``/``hardware``, DRM node, CUDA index)."""
+    return list(_render.list_egl_devices())
+
+
+def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
+    """Alpha-blend premultiplied RGBA renders onto a background.
+
+    Parameters
+    ----------
+    images : ndarray, uint8, shape (..., H, W, 4)
+    background : ndarray broadcastable to (..., H, W, 3), uint8 or float in [0, 255], or a scalar
+
+    Returns
+    -------
+    ndarray, uint8, shape (..., H, W, 3)
+    """
+    images = np.asarray(images)
+    if images.dtype != np.uint8 or images.shape[-1] != 4:
+        raise ValueError(f"images must be uint8 (..., H, W, 4), got {images.dtype} {images.shape}")
+    rgb = images[..., :3].astype(np.float32)
+    alpha = images[..., 3:].astype(np.float32) / 255.0
+    out = rgb + (1.0 - alpha) * np.asarray(background, dtype=np.float32)
+    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+class Renderer:
+    """A GPU-resident mesh cache and the batched orbit renderer drawing from it.
+
+    Parameters
+    ----------
+    size : int
+        H = W of every view in pixels (default 64, the paper's input size).
+    backend : str
+        ``"auto"`` (EGL device, then EGL surfaceless, then OSMesa), ``"egl"``, ``"egl-device"``,
+        ``"egl-surfaceless"`` or ``"osmesa"``. With ``"auto"`` the environment variable
+        ``ORBITNET_GL_BACKEND`` chooses when set.
+    device : int or None
+        EGL device index; with ``CUDA_VISIBLE_DEVICES`` set it is the CUDA index. ``None``
+        picks the first hardware GPU, else the software device.
+    supersample : int
+        Anti-aliasing: views are drawn at ``size * supersample`` and box-filtered down (1, 2 or 4;
+        default 2, i.e. 4 samples a pixel). On a software rasteriser this costs far less than
+        multisampling.
+    samples : int
+        Multisample anti-aliasing samples of the drawn framebuffer (default 1: none; combines
+        with ``supersample``).
+    texture_size : int
+        Textures are resampled to this square power-of-two size on upload (256).
+    require_hardware : bool
+        Raise :class:`RenderError` rather than render on a software rasteriser.
+
+    Notes
+    -----
+    The GL context is created once per process and shared by all renderers of that process. A
+    renderer must be used in the process that created it: after ``fork()`` (DataLoader workers)
+    create a new one in the child, lazily.
+    """
+
+    def __init__(self, size: int = 64, backend: str = "auto", device: int | None = None,
+                 supersample: int = 2, samples: int = 1, texture_size: int = 256,
+                 require_hardware: bool = False):
+        for name, value in (("size", size), ("supersample", supersample), ("samples", samples),
+                            ("texture_size", texture_size)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+        if device is not None and (isinstance(device, bool) or not isinstance(device, (int, np.integer)) or device < 0):
+            raise ValueError(f"device must be a non-negative integer or None, got {device!r}")
+        self._pid = os.getpid()
+        self._impl = _render.Renderer(int(size), int(supersample), int(samples), int(texture_size), str(backend),
+                                      -1 if device is None else int(device), bool(require_hardware))
+        self.size = int(size)
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _check_process(self) -> None:
+        if os.getpid() != self._pid:
+            raise RenderError(
+                f"this Renderer was created in process {self._pid} and cannot be used after fork() "
+                f"in process {os.getpid()}: create a new Renderer in each process (for example "
+                "lazily inside the DataLoader worker)")
+
+    def _ref(self, result, name: str) -> MeshRef:
+        handle, messages, triangles, textures = result
+        for message in messages:
+            warnings.warn(message, RenderWarning, stacklevel=3)
+        return MeshRef(int(handle), name, int(triangles), int(textures))
+
+    # -- meshes --------------------------------------------------------------------------------
+    def load(self, path: str | os.PathLike, up: str = "auto", forward: str = "auto",
+             normalize: bool = True, isolate: bool = True, timeout: float = 60.0) -> MeshRef:
+        """Import a mesh file with assimp, normalise it and upload it.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            Any format assimp reads (OBJ, glTF/GLB, AC3D, PLY, FBX, DAE, STL, ...).
+        up, forward : str
+            The file's axes pointing up and towards the object's front (``"+y"``, ``"-z"``, ...).
+            ``"auto"`` uses per-format defaults: AC3D (TORCS) +y up / +x front; glTF +y / +z;
+            PLY, STL, OFF +z / +x; OBJ and the rest (ShapeNetCore) +y / -z.
+        normalize : bool
+            Centre on the bounding-box centre and scale to a unit bounding sphere.
+        isolate : bool
+            Import in a child process (default), so that an importer crash or hang raises
+            :class:`RenderError` instead of killing this process.
+        timeout : float
+            Seconds before an isolated import is killed.
+
+        Returns
+        -------
+        MeshRef
+
+        Raises
+        ------
+        RenderError
+            Missing, unreadable, corrupt or empty file, or degenerate geometry; the message names
+            the file and the importer's reason. A missing texture only warns (:class:`RenderWarning`)
+            and the material colour is used.
+        ValueError
+            Bad ``up``/``forward``/``timeout``.
+        """
+        self._check_process()
+        path = os.fspath(path)
+        if not isinstance(timeout, (int, float)) or not timeout > 0:
+            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
+        result = self._impl.load(path, import_helper_path(), bool(isolate), str(up), str(forward),
+                                 bool(normalize), float(timeout))
+        return self._ref(result, path)
+
+    def add_mesh(self, vertices, faces, colors=None, uvs=None, texture=None, *, name: str = "mesh",
+                 normalize: bool = True, up: str = "+z", forward: str = "+x") -> MeshRef:
+        """Upload a mesh given as numpy arrays (procedural meshes, tests).
+
+        Parameters
+        ----------
+        vertices : array_like, float, shape (V, 3)
+            In the canonical frame unless ``up``/``forward`` say otherwise.
+        faces : array_like, int, shape (F, 3)
+            Triangles indexing ``vertices``.
+        colors : array_like, shape (V, 3) or (V, 4), optional
+            Vertex colours, uint8 in [0, 255] or float in [0, 1].
+        uvs : array_like, float, shape (V, 2), optional
+            Texture coordinates, OpenGL convention: (0, 0) is the bottom-left of the texture.
+        texture : array_like, uint8, shape (H, W, 3) or (H, W, 4), optional
+            Row 0 is the top of the image. Requires ``uvs``.
+
+        Returns
+        -------
+        MeshRef
+        """
+        self._check_process()
+        v = np.asarray(vertices)
+        if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] == 0:
+            raise ValueError(f"vertices must have shape (V, 3) with V > 0, got {v.shape}")
+        if not np.issubdtype(v.dtype, np.number):
+            raise ValueError(f"vertices must be numeric, got dtype {v.dtype}")
+        f = np.asarray(faces)
+        if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] == 0:
+            raise ValueError(f"faces must have shape (F, 3) with F > 0, got {f.shape}")
+        if not np.issubdtype(f.dtype, np.integer):
+            raise ValueError(f"faces must be integers, got dtype {f.dtype}")
+        c = None
+        if colors is not None:
+            c = np.asarray(colors)
+            if c.ndim != 2 or c.shape[0] != v.shape[0] or c.shape[1] not in (3, 4):
+                raise ValueError(f"colors must have shape (V, 3) or (V, 4) with V = {v.shape[0]}, got {c.shape}")
+            if c.dtype != np.uint8:
+                if np.issubdtype(c.dtype, np.floating) and (c.min() < 0 or c.max() > 1):
+                    raise ValueError("float colors must be within [0, 1]")
+                c = np.clip(np.rint(c.astype(np.float64) * 255.0), 0, 255).astype(np.uint8)
+            if c.shape[1] == 3:
+                c = np.concatenate([c, np.full((c.shape[0], 1), 255, np.uint8)], axis=1)
+        t = uv = None
+        if uvs is not None:
+            uv = np.asarray(uvs, dtype=np.float32)
+            if uv.shape != (v.shape[0], 2):
+                raise ValueError(f"uvs must have shape (V, 2) with V = {v.shape[0]}, got {uv.shape}")
+        if texture is not None:
+            if uv is None:
+                raise ValueError("a texture needs uvs")
+            t = np.asarray(texture)
+            if t.dtype != np.uint8 or t.ndim != 3 or t.shape[2] not in (3, 4) or 0 in t.shape[:2]:
+                raise ValueError(f"texture must be uint8 (H, W, 3) or (H, W, 4), got {t.dtype} {t.shape}")
+            if t.shape[2] == 3:
+                t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=2)
+        result = self._impl.add_mesh(v.astype(np.float32), f.astype(np.int64), c, uv, t, str(name),
+                                     str(up), str(forward), bool(normalize))
+        return self._ref(result, str(name))
+
+    def unload(self, mesh: MeshLike) -> None:
+        """Free a mesh's GPU storage; the handle becomes invalid."""
+        self._check_process()
+        self._impl.unload(int(mesh))
+
+    # -- rendering -----------------------------------------------------------------------------
+    def render_orbits(self, meshes: Sequence[MeshLike] | MeshLike, azimuths: int | Sequence[float] = 36,
+                      elevations: float | Sequence[float] | np.ndarray = (0.0,),
+                      start_azimuths: float | Sequence[float] | None = None,
+                      lighting: Lighting | Mapping[str, float] | None = None, seed: int = 0,
+                      out: np.ndarray | None = None, distance: float = 3.0, fov: float = 40.0) -> np.ndarray:
+        """Render the turntable orbit of every mesh at every elevation, in one batched pass.
+
+        Parameters
+        ----------
+        meshes : sequence of MeshRef (B of them; a mesh may repeat)
+        azimuths : int or sequence of float
+            ``K`` gives the orbit ``k * 360 / K`` for k in [0, K); a sequence gives the K azimuth
+            offsets in degrees directly (continuous values, or a subset of orbit views).
+        elevations : float, sequence (E,) or array (B, E)
+            Degrees in [-90, 90]; 2-D gives each mesh its own elevations.
+        start_azimuths : float or sequence (B,), optional
+            Each mesh's azimuth at orbit index 0 in degrees (continuous; default 0).
+        lighting : Lighting or mapping, optional
+            See :class:`Lighting`.
+        seed : int
+            Seeds the per-object lighting jitter (same inputs, same images).
+        out : ndarray, uint8, shape (B, E, K, H, W, 4), optional
+            Written in place (C-contiguous); returned.
+        distance : float
+            Camera distance in bounding-sphere radii (> 1).
+        fov : float
+            Vertical field of view in degrees.
+
+        Returns
+        -------
+        ndarray, uint8, shape (B, E, K, H, W, 4)
+        """
+        self._check_process()
+        if isinstance(meshes, (MeshRef, int, np.integer)):
+            meshes = [meshes]
+        handles = [int(m) for m in meshes]
+        B = len(handles)
+        if isinstance(azimuths, (bool, np.bool_)):
+            raise ValueError(f"azimuths must be an int or a sequence of degrees, got {azimuths!r}")
+        if isinstance(azimuths, (int, np.integer)):
+            if azimuths < 1:
+                raise ValueError(f"azimuths must be at least 1, got {azimuths}")
+            offsets = np.arange(int(azimuths), dtype=np.float64) * (360.0 / int(azimuths))
+        else:
+            offsets = np.asarray(azimuths, dtype=np.float64)
+            if offsets.ndim != 1 or offsets.size == 0:
+                raise ValueError(f"azimuths must be a positive int or a non-empty 1-D sequence, got shape {offsets.shape}")
+        elev = np.asarray(elevations, dtype=np.float32)
+        if elev.ndim == 0:
+            elev = elev.reshape(1)
+        if elev.ndim not in (1, 2) or elev.shape[-1] == 0 or (elev.ndim == 2 and elev.shape[0] != B):
+            raise ValueError(f"elevations must be a scalar, (E,) or (B, E) with B = {B}, got shape {elev.shape}")
+        starts = None
+        if start_azimuths is not None:
+            starts = np.broadcast_to(np.asarray(start_azimuths, dtype=np.float64), (B,)) \
+                if np.ndim(start_azimuths) == 0 else np.asarray(start_azimuths, dtype=np.float64)
+            if starts.shape != (B,):
+                raise ValueError(f"start_azimuths must be a scalar or have shape ({B},), got {starts.shape}")
+            # Reduce in double precision so continuous azimuths keep their precision in float32.
+            starts = np.mod(starts, 360.0).astype(np.float32)
+        if lighting is None:
+            light = {}
+        elif isinstance(lighting, Lighting):
+            light = asdict(lighting)
+        elif isinstance(lighting, Mapping):
+            known = {f.name for f in fields(Lighting)}
+            unknown = set(lighting) - known
+            if unknown:
+                raise ValueError(f"unknown lighting keys {sorted(unknown)}; known: {sorted(known)}")
+            light = {k: float(v) for k, v in lighting.items()}
+        else:
+            raise ValueError(f"lighting must be a Lighting, a mapping or None, got {type(lighting).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        E, K = elev.shape[-1], offsets.size
+        shape = (B, E, K, self.size, self.size, 4)
+        if out is None:
+            out = np.empty(shape, dtype=np.uint8)
+        else:
+            if not isinstance(out, np.ndarray) or out.dtype != np.uint8 or out.shape != shape:
+                got = f"{out.dtype} {out.shape}" if isinstance(out, np.ndarray) else type(out).__name__
+                raise ValueError(f"out must be a uint8 array of shape {shape}, got {got}")
+            if not out.flags.c_contiguous or not out.flags.writeable:
+                raise ValueError("out must be C-contiguous and writeable")
+        if B == 0:
+            return out
+        self._impl.render_orbits(handles, elev, offsets.astype(np.float32), starts, light, float(distance),
+                                 float(fov), int(seed), out)
+        return out
+
+    # -- diagnostics ---------------------------------------------------------------------------
+    def info(self) -> dict:
+        """The backend, EGL device, GL_VENDOR, GL_RENDERER and GL_VERSION actually in use."""
+        return dict(self._impl.info())
+
+    def stats(self) -> dict:
+        """Sizes of the GPU-resident cache (meshes, vertices, indices, texture layers, capacities)."""
+        return dict(self._impl.stats())
+
+    def __repr__(self) -> str:
+        i = self.info()
+        return f"Renderer(size={self.size}, backend={i['backend']!r}, gl_renderer={i['gl_renderer']!r})"
