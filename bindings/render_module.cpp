@@ -107,12 +107,11 @@ PYBIND11_MODULE(_render, m) {
     m.def("list_egl_devices", &list_egl_devices, "Descriptions of the EGL devices this process sees.");
 
     py::class_<Renderer>(m, "Renderer")
-        .def(py::init([](int size, int supersample, int samples, int texture_size, const std::string& backend, int device,
+        .def(py::init([](int size, int supersample, int texture_size, const std::string& backend, int device,
                          bool require_hardware) {
                  RendererOptions o;
                  o.size = size;
                  o.supersample = supersample;
-                 o.samples = samples;
                  o.texture_size = texture_size;
                  o.context.backend = parse_backend(backend);
                  o.context.device = device;
@@ -120,7 +119,7 @@ PYBIND11_MODULE(_render, m) {
                  py::gil_scoped_release release;
                  return new Renderer(o);
              }),
-             py::arg("size"), py::arg("supersample"), py::arg("samples"), py::arg("texture_size"), py::arg("backend"),
+             py::arg("size"), py::arg("supersample"), py::arg("texture_size"), py::arg("backend"),
              py::arg("device"), py::arg("require_hardware"))
         .def("load",
              [](Renderer& r, const std::string& path, const std::string& helper, bool isolate,
@@ -149,7 +148,11 @@ PYBIND11_MODULE(_render, m) {
                  uint32_t handle = 0;
                  {
                      py::gil_scoped_release release;
-                     prepare_mesh(mesh, ImportOptions{up, forward, normalize, 0}, name);
+                     try {
+                         prepare_mesh(mesh, ImportOptions{up, forward, normalize, 0}, name);
+                     } catch (const RenderError& e) {
+                         throw ArgumentError(e.what());  // arrays are arguments: ValueError
+                     }
                      handle = r.add_mesh(mesh);
                  }
                  return mesh_result(handle, mesh);
@@ -209,7 +212,6 @@ PYBIND11_MODULE(_render, m) {
                  d["gl_renderer"] = c.gl_renderer;
                  d["gl_version"] = c.gl_version;
                  d["size"] = r.size();
-                 d["samples"] = r.samples();
                  d["supersample"] = r.supersample();
                  return d;
              })

@@ -130,9 +130,6 @@ class Renderer:
         Anti-aliasing: views are drawn at ``size * supersample`` and box-filtered down (1, 2 or 4;
         default 2, i.e. 4 samples a pixel). On a software rasteriser this costs far less than
         multisampling.
-    samples : int
-        Multisample anti-aliasing samples of the drawn framebuffer (default 1: none; combines
-        with ``supersample``).
     texture_size : int
         Textures are resampled to this square power-of-two size on upload (256).
     require_hardware : bool
@@ -146,16 +143,16 @@ class Renderer:
     """
 
     def __init__(self, size: int = 64, backend: str = "auto", device: int | None = None,
-                 supersample: int = 2, samples: int = 1, texture_size: int = 256,
+                 supersample: int = 2, texture_size: int = 256,
                  require_hardware: bool = False):
-        for name, value in (("size", size), ("supersample", supersample), ("samples", samples),
+        for name, value in (("size", size), ("supersample", supersample),
                             ("texture_size", texture_size)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise ValueError(f"{name} must be an integer, got {value!r}")
         if device is not None and (isinstance(device, bool) or not isinstance(device, (int, np.integer)) or device < 0):
             raise ValueError(f"device must be a non-negative integer or None, got {device!r}")
         self._pid = os.getpid()
-        self._impl = _render.Renderer(int(size), int(supersample), int(samples), int(texture_size), str(backend),
+        self._impl = _render.Renderer(int(size), int(supersample), int(texture_size), str(backend),
                                       -1 if device is None else int(device), bool(require_hardware))
         self.size = int(size)
 
@@ -242,6 +239,8 @@ class Renderer:
             raise ValueError(f"vertices must have shape (V, 3) with V > 0, got {v.shape}")
         if not np.issubdtype(v.dtype, np.number):
             raise ValueError(f"vertices must be numeric, got dtype {v.dtype}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError(f"{name}: vertices must be finite (no NaN or inf)")
         f = np.asarray(faces)
         if f.ndim != 2 or f.shape[1] != 3 or f.shape[0] == 0:
             raise ValueError(f"faces must have shape (F, 3) with F > 0, got {f.shape}")
@@ -274,6 +273,11 @@ class Renderer:
         result = self._impl.add_mesh(v.astype(np.float32), f.astype(np.int64), c, uv, t, str(name),
                                      str(up), str(forward), bool(normalize))
         return self._ref(result, str(name))
+
+    def add(self, mesh, *, normalize: bool = True) -> MeshRef:
+        """Upload an :class:`orbitnet.meshes.Mesh` (built-in and procedural meshes)."""
+        return self.add_mesh(mesh.vertices, mesh.faces, mesh.colors, mesh.uvs, mesh.texture,
+                             name=mesh.name, normalize=normalize)
 
     def unload(self, mesh: MeshLike) -> None:
         """Free a mesh's GPU storage; the handle becomes invalid."""

@@ -1,11 +1,14 @@
 #version 430 core
-// One instance per view. The view's parameters come from u_views (7 RGBA32F texels per slot):
+#extension GL_ARB_shader_viewport_layer_array : enable
+#extension GL_AMD_vertex_shader_layer : enable
+// One instance per view, each drawn into its own layer of a 2D array framebuffer, so a view's
+// pixels never depend on where it sits in the batch. The view's parameters come from u_views (7 RGBA32F texels per slot):
 //   0..3  view-projection matrix columns (camera at the view's elevation)
 //   4     (cos azimuth, sin azimuth, ambient, diffuse)
 //   5     (direction towards the light, world, xyz; specular)
 //   6     (camera position, world, xyz; unused)
-// Views are tiles of a column framebuffer; slot s covers rows [s*H, (s+1)*H) counted from the
-// bottom, drawn upside down so that glReadPixels yields (view, row from the top, column, RGBA).
+// Views are drawn upside down (y negated, which is exact) so that reading the array back yields
+// (view, row from the top, column, RGBA).
 
 layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
@@ -15,7 +18,6 @@ layout(location = 4) in uint a_material;
 layout(location = 5) in uint a_slot;  // per instance; baseInstance selects the first slot
 
 uniform samplerBuffer u_views;
-uniform int u_views_in_pass;
 
 out vec3 v_world;
 out vec3 v_normal;
@@ -23,7 +25,6 @@ out vec2 v_uv;
 out vec4 v_color;
 flat out uint v_material;
 flat out int v_slot;
-out float gl_ClipDistance[4];
 
 void main() {
     int slot = int(a_slot);
@@ -37,16 +38,9 @@ void main() {
     vec3 n = vec3(c * a_normal.x - s * a_normal.y, s * a_normal.x + c * a_normal.y, a_normal.z);
     vec4 clip = view_projection * vec4(p, 1.0);
 
-    // Keep each view inside its own tile.
-    gl_ClipDistance[0] = clip.w + clip.x;
-    gl_ClipDistance[1] = clip.w - clip.x;
-    gl_ClipDistance[2] = clip.w + clip.y;
-    gl_ClipDistance[3] = clip.w - clip.y;
-
-    // Flip vertically and move into the slot's tile of the column.
-    float inv = 1.0 / float(u_views_in_pass);
-    clip.y = (clip.w - clip.y) * inv + clip.w * (2.0 * float(slot) * inv - 1.0);
+    clip.y = -clip.y;
     gl_Position = clip;
+    gl_Layer = slot;
 
     v_world = p;
     v_normal = n;

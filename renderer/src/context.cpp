@@ -19,6 +19,20 @@ void GL::load(void* (*get_proc)(const char*)) {
                                  "needs an OpenGL 4.3 core context");
     ORBIT_GL_FUNCTIONS(ORBIT_GL_LOAD)
 #undef ORBIT_GL_LOAD
+#define ORBIT_GL_LOAD_OPTIONAL(ret, name, params) \
+    name = reinterpret_cast<ret(APIENTRY*) params>(get_proc("gl" #name));
+    ORBIT_GL_OPTIONAL_FUNCTIONS(ORBIT_GL_LOAD_OPTIONAL)
+#undef ORBIT_GL_LOAD_OPTIONAL
+}
+
+bool GL::has_extension(const char* name) const {
+    GLint n = 0;
+    GetIntegerv(GL_NUM_EXTENSIONS, &n);
+    for (GLint i = 0; i < n; ++i) {
+        const GLubyte* e = GetStringi(GL_EXTENSIONS, GLuint(i));
+        if (e && std::strcmp(reinterpret_cast<const char*>(e), name) == 0) return true;
+    }
+    return false;
 }
 
 void GLContext::finish_init(void* (*get_proc)(const char*)) {
@@ -43,6 +57,10 @@ void GLContext::finish_init(void* (*get_proc)(const char*)) {
                      r.find("softpipe") == std::string::npos &&
                      r.find("swrast") == std::string::npos && r.find("SwiftShader") == std::string::npos;
     gl_.load(get_proc);
+    // glvnd hands out dispatch stubs for any name: trust optional entry points by version only.
+    const int version = info_.gl_major * 10 + info_.gl_minor;
+    if (version < 45) gl_.GetTextureSubImage = nullptr;
+    if (version < 44) gl_.ClearTexSubImage = nullptr;
 }
 
 Backend parse_backend(const std::string& name) {

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <map>
 
 #include "orbit/check.hpp"
 
@@ -138,7 +139,8 @@ void prepare_mesh(MeshData& mesh, const ImportOptions& options, const std::strin
 }
 
 void generate_normals(MeshData& mesh) {
-    for (Vertex& v : mesh.vertices) v.normal[0] = v.normal[1] = v.normal[2] = 0.f;
+    // Area-weighted face normals per vertex first.
+    std::vector<std::array<float, 3>> acc(mesh.vertices.size(), {0.f, 0.f, 0.f});
     for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
         const uint32_t ia = mesh.indices[t], ib = mesh.indices[t + 1], ic = mesh.indices[t + 2];
         if (ia >= mesh.vertices.size() || ib >= mesh.vertices.size() || ic >= mesh.vertices.size()) continue;
@@ -150,7 +152,38 @@ void generate_normals(MeshData& mesh) {
         const float n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
                             e1[0] * e2[1] - e1[1] * e2[0]};  // length = 2 * area
         for (uint32_t i : {ia, ib, ic})
-            for (int k = 0; k < 3; ++k) mesh.vertices[i].normal[k] += n[k];
+            for (int k = 0; k < 3; ++k) acc[i][k] += n[k];
+    }
+    // Vertices split at the same position (uv seams, per-face colours) are smoothed together
+    // when their normals are within 45 degrees, so seams vanish while hard edges stay hard.
+    // Positions are compared on a grid of 1e-6 of the mesh's extent (seams computed with
+    // cos/sin rarely match bit for bit).
+    float extent = 0.f;
+    for (const Vertex& v : mesh.vertices)
+        for (float c : v.position) extent = std::max(extent, std::abs(c));
+    const double cell = std::max(1e-30, double(extent) * 1e-6);
+    auto key = [&](const float* p) {
+        return std::array<long long, 3>{std::llround(p[0] / cell), std::llround(p[1] / cell), std::llround(p[2] / cell)};
+    };
+    std::map<std::array<long long, 3>, std::vector<uint32_t>> by_position;
+    for (uint32_t i = 0; i < mesh.vertices.size(); ++i) by_position[key(mesh.vertices[i].position)].push_back(i);
+    auto unit = [](std::array<float, 3> v) {
+        const float n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        if (n > 0) for (float& c : v) c /= n;
+        return v;
+    };
+    for (uint32_t i = 0; i < mesh.vertices.size(); ++i) {
+        const float* p = mesh.vertices[i].position;
+        const auto& group = by_position[key(p)];
+        std::array<float, 3> sum = acc[i];
+        const auto mine = unit(acc[i]);
+        for (uint32_t j : group) {
+            if (j == i) continue;
+            const auto other = unit(acc[j]);
+            if (mine[0] * other[0] + mine[1] * other[1] + mine[2] * other[2] > 0.7071f)
+                for (int k = 0; k < 3; ++k) sum[k] += acc[j][k];
+        }
+        for (int k = 0; k < 3; ++k) mesh.vertices[i].normal[k] = sum[k];
     }
 }
 

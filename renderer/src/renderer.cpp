@@ -159,13 +159,13 @@ bool finite(float v) { return std::isfinite(v); }
 struct Renderer::Impl {
     const GL& gl;
     pid_t pid;
-    int size, samples, supersample, texture_size, texture_levels;
+    int size, supersample, texture_size, texture_levels;
     int max_views_per_pass = 1, allocated_views = 0;
 
     GLuint program = 0, vao = 0;
     GLuint vbo = 0, ibo = 0, slot_vbo = 0, indirect = 0;
     GLuint view_buf = 0, view_tex = 0, material_buf = 0, material_tex = 0, texture_array = 0;
-    GLint loc_views_in_pass = -1;
+    GLuint downsample = 0;
 
     RangeAllocator vertices, indices, materials, layers;
     std::map<uint32_t, GpuMesh> meshes;
@@ -193,27 +193,38 @@ struct Renderer::Impl {
         return s;
     }
 
-    void init_program() {
-        GLuint vs = compile(GL_VERTEX_SHADER, shaders::orbit_vert, "orbit.vert");
-        GLuint fs = compile(GL_FRAGMENT_SHADER, shaders::orbit_frag, "orbit.frag");
-        program = gl.CreateProgram();
-        gl.AttachShader(program, vs);
-        gl.AttachShader(program, fs);
-        gl.LinkProgram(program);
+    GLuint link(const char* vert, const char* frag, const char* name) {
+        GLuint vs = compile(GL_VERTEX_SHADER, vert, name);
+        GLuint fs = compile(GL_FRAGMENT_SHADER, frag, name);
+        GLuint p = gl.CreateProgram();
+        gl.AttachShader(p, vs);
+        gl.AttachShader(p, fs);
+        gl.LinkProgram(p);
         gl.DeleteShader(vs);
         gl.DeleteShader(fs);
         GLint ok = 0;
-        gl.GetProgramiv(program, GL_LINK_STATUS, &ok);
+        gl.GetProgramiv(p, GL_LINK_STATUS, &ok);
         if (!ok) {
             char log[4096] = {0};
-            gl.GetProgramInfoLog(program, sizeof log, nullptr, log);
-            throw RenderError(std::string("shader program failed to link: ") + log);
+            gl.GetProgramInfoLog(p, sizeof log, nullptr, log);
+            gl.DeleteProgram(p);
+            throw RenderError(std::string("shader program ") + name + " failed to link: " + log);
         }
+        return p;
+    }
+
+    void init_programs() {
+        program = link(shaders::orbit_vert, shaders::orbit_frag, "orbit");
         gl.UseProgram(program);
         gl.Uniform1i(gl.GetUniformLocation(program, "u_views"), 0);
         gl.Uniform1i(gl.GetUniformLocation(program, "u_materials"), 1);
         gl.Uniform1i(gl.GetUniformLocation(program, "u_textures"), 2);
-        loc_views_in_pass = gl.GetUniformLocation(program, "u_views_in_pass");
+        if (supersample > 1) {
+            downsample = link(shaders::downsample_vert, shaders::downsample_frag, "downsample");
+            gl.UseProgram(downsample);
+            gl.Uniform1i(gl.GetUniformLocation(downsample, "u_source"), 3);
+            gl.Uniform1i(gl.GetUniformLocation(downsample, "u_factor"), supersample);
+        }
     }
 
     void bind_vertex_layout() {
@@ -308,55 +319,83 @@ struct Renderer::Impl {
         check_gl("texture array growth");
     }
 
-    /// One framebuffer of the chain: draw (maybe multisampled) -> resolve -> 2x downsamples.
-    struct Target {
-        GLuint fbo = 0, color = 0;
-        int tile = 0;  ///< Tile size in pixels.
-        int samples = 1;
+    /// Layered targets: every view is one layer of a 2D array texture, drawn at the supersampled
+    /// size; with supersampling a second layered pass box-filters into the output array.
+    struct Layers {
+        GLuint fbo = 0, color = 0, depth = 0;
+        int tile = 0;
     };
-    std::vector<Target> chain;
-    GLuint depth = 0;
+    Layers drawn, output;  // output.fbo == 0 when not supersampling (drawn is the output)
+    GLuint dummy_vao = 0;
 
-    /// (Re)allocate the chain for `views` tiles. The first target is drawn into; each further
-    /// one is a blit: a multisample resolve, then 2:1 GL_LINEAR blits, which average exactly the
-    /// 2x2 block under each output pixel (an exact box filter for the supersampled views).
+    void allocate_layers(Layers& l, int tile, int layers, bool with_depth) {
+        if (l.color) gl.DeleteTextures(1, &l.color);
+        if (l.depth) gl.DeleteTextures(1, &l.depth);
+        if (!l.fbo) gl.GenFramebuffers(1, &l.fbo);
+        l.tile = tile;
+        gl.GenTextures(1, &l.color);
+        gl.BindTexture(GL_TEXTURE_2D_ARRAY, l.color);
+        gl.TexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_RGBA8, tile, tile, layers);
+        gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        gl.BindFramebuffer(GL_FRAMEBUFFER, l.fbo);
+        gl.FramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, l.color, 0);
+        if (with_depth) {
+            gl.GenTextures(1, &l.depth);
+            gl.BindTexture(GL_TEXTURE_2D_ARRAY, l.depth);
+            gl.TexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT24, tile, tile, layers);
+            gl.FramebufferTexture(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, l.depth, 0);
+        }
+        const GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+        ORBIT_CHECK(status == GL_FRAMEBUFFER_COMPLETE, "layered framebuffer of ", layers, " x ", tile, "x",
+                    tile, " is incomplete (status 0x", std::hex, status, ")");
+    }
+
+    /// Make room for `views` layers (grown to a power of two, at most max_views_per_pass).
     void ensure_framebuffer(int views) {
         if (views <= allocated_views) return;
-        if (chain.empty()) {
-            const int render = size * supersample;
-            chain.push_back({0, 0, render, samples});
-            if (samples > 1) chain.push_back({0, 0, render, 1});
-            for (int t = render / 2; t >= size; t /= 2) chain.push_back({0, 0, t, 1});
-            for (Target& t : chain) {
-                gl.GenFramebuffers(1, &t.fbo);
-                gl.GenRenderbuffers(1, &t.color);
-            }
-            gl.GenRenderbuffers(1, &depth);
-        }
-        for (size_t i = 0; i < chain.size(); ++i) {
-            const Target& t = chain[i];
-            const int w = t.tile, h = t.tile * views;
-            gl.BindRenderbuffer(GL_RENDERBUFFER, t.color);
-            if (t.samples > 1)
-                gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, t.samples, GL_RGBA8, w, h);
-            else
-                gl.RenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, w, h);
-            gl.BindFramebuffer(GL_FRAMEBUFFER, t.fbo);
-            gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, t.color);
-            if (i == 0) {
-                gl.BindRenderbuffer(GL_RENDERBUFFER, depth);
-                if (t.samples > 1)
-                    gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, t.samples, GL_DEPTH_COMPONENT24, w, h);
-                else
-                    gl.RenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, w, h);
-                gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
-            }
-            const GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
-            ORBIT_CHECK(status == GL_FRAMEBUFFER_COMPLETE, "framebuffer of ", w, "x", h, " with ",
-                        t.samples, " samples is incomplete (status 0x", std::hex, status, ")");
-        }
-        allocated_views = views;
+        int layers = 1;
+        while (layers < views) layers *= 2;
+        layers = std::min(layers, max_views_per_pass);
+        allocate_layers(drawn, size * supersample, layers, true);
+        if (supersample > 1) allocate_layers(output, size, layers, false);
+        allocated_views = layers;
         check_gl("framebuffer allocation");
+    }
+
+    /// Clear layers [0, n) of a target (only those, when GL 4.4 allows).
+    void clear_layers(const Layers& l, int n) {
+        if (gl.ClearTexSubImage) {
+            const float zero[4] = {0.f, 0.f, 0.f, 0.f};
+            const float one = 1.f;
+            gl.ClearTexSubImage(l.color, 0, 0, 0, 0, l.tile, l.tile, n, GL_RGBA, GL_FLOAT, zero);
+            if (l.depth) gl.ClearTexSubImage(l.depth, 0, 0, 0, 0, l.tile, l.tile, n, GL_DEPTH_COMPONENT, GL_FLOAT, &one);
+        } else {
+            gl.BindFramebuffer(GL_FRAMEBUFFER, l.fbo);
+            gl.ClearColor(0.f, 0.f, 0.f, 0.f);
+            gl.ClearDepth(1.0);
+            gl.Clear(GL_COLOR_BUFFER_BIT | (l.depth ? GL_DEPTH_BUFFER_BIT : 0));
+        }
+    }
+
+    /// Read layers [0, n) of the output straight into `out` ((n, H, W, 4), rows top first).
+    void read_layers(int n, uint8_t* out) {
+        const Layers& l = output.fbo ? output : drawn;
+        const size_t view_bytes = size_t(l.tile) * l.tile * 4;
+        gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+        if (gl.GetTextureSubImage) {
+            gl.GetTextureSubImage(l.color, 0, 0, 0, 0, l.tile, l.tile, n, GL_RGBA, GL_UNSIGNED_BYTE,
+                                  GLsizei(view_bytes * size_t(n)), out);
+            return;
+        }
+        GLuint fbo = 0;  // GL 4.3: one glReadPixels a layer
+        gl.GenFramebuffers(1, &fbo);
+        gl.BindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
+        for (int i = 0; i < n; ++i) {
+            gl.FramebufferTextureLayer(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, l.color, 0, i);
+            gl.ReadPixels(0, 0, l.tile, l.tile, GL_RGBA, GL_UNSIGNED_BYTE, out + size_t(i) * view_bytes);
+        }
+        gl.DeleteFramebuffers(1, &fbo);
     }
 
     void destroy() {
@@ -366,11 +405,13 @@ struct Renderer::Impl {
         const GLuint textures[] = {view_tex, material_tex, texture_array};
         for (GLuint t : textures)
             if (t) gl.DeleteTextures(1, &t);
-        for (const Target& t : chain) {
-            gl.DeleteFramebuffers(1, &t.fbo);
-            gl.DeleteRenderbuffers(1, &t.color);
+        for (const Layers* l : {&drawn, &output}) {
+            if (l->fbo) gl.DeleteFramebuffers(1, &l->fbo);
+            if (l->color) gl.DeleteTextures(1, &l->color);
+            if (l->depth) gl.DeleteTextures(1, &l->depth);
         }
-        if (depth) gl.DeleteRenderbuffers(1, &depth);
+        if (dummy_vao) gl.DeleteVertexArrays(1, &dummy_vao);
+        if (downsample) gl.DeleteProgram(downsample);
         if (vao) gl.DeleteVertexArrays(1, &vao);
         if (program) gl.DeleteProgram(program);
     }
@@ -379,8 +420,6 @@ struct Renderer::Impl {
 Renderer::Renderer(const RendererOptions& options) : options_(options) {
     ORBIT_CHECK_ARG(options.size >= 1 && options.size <= 4096, "size must be within [1, 4096] pixels, got ",
                     options.size);
-    ORBIT_CHECK_ARG(options.samples >= 1 && options.samples <= 64, "samples must be within [1, 64], got ",
-                    options.samples);
     ORBIT_CHECK_ARG(options.supersample == 1 || options.supersample == 2 || options.supersample == 4,
                     "supersample must be 1, 2 or 4, got ", options.supersample);
     ORBIT_CHECK_ARG(options.texture_size >= 1 && options.texture_size <= 4096 &&
@@ -393,31 +432,31 @@ Renderer::Renderer(const RendererOptions& options) : options_(options) {
     impl_ = std::make_unique<Impl>(gl);
     Impl& d = *impl_;
     d.size = options.size;
-    GLint max_samples = 1;
-    gl.GetIntegerv(GL_MAX_SAMPLES, &max_samples);
-    samples_ = std::max(1, std::min(options.samples, int(max_samples)));
-    d.samples = samples_;
     d.supersample = options.supersample;
     d.texture_size = options.texture_size;
     d.texture_levels = 1;
     while ((options.texture_size >> d.texture_levels) > 0) ++d.texture_levels;
+    ORBIT_CHECK(gl.has_extension("GL_ARB_shader_viewport_layer_array") ||
+                    gl.has_extension("GL_AMD_vertex_shader_layer"),
+                "the GL driver (", context_->info().gl_renderer, ") lacks GL_ARB_shader_viewport_layer_array, "
+                "needed to draw each view into its own layer");
 
-    GLint max_fb_h = 0, max_rb = 0, dims[2] = {0, 0};
-    gl.GetIntegerv(GL_MAX_FRAMEBUFFER_HEIGHT, &max_fb_h);
-    gl.GetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
-    gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, dims);
-    const int max_h = std::min({max_fb_h > 0 ? max_fb_h : max_rb, max_rb, dims[1]});
-    // Also bound the multisample framebuffer's memory (colour + depth, 8 bytes a sample).
-    const size_t budget = size_t(512) << 20;
+    GLint max_layers = 0, max_tex = 0;
+    gl.GetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
+    gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max_tex);
     const int render = d.size * d.supersample;
-    const size_t per_view = size_t(render) * render * (samples_ * 8 + 8);
-    d.max_views_per_pass = std::max(1, std::min(max_h / render, int(budget / per_view)));
-    ORBIT_CHECK_ARG(max_h / render >= 1, "size x supersample = ", render,
-                    " exceeds the largest framebuffer (", max_h, " pixels)");
+    ORBIT_CHECK_ARG(render <= max_tex, "size x supersample = ", render, " exceeds GL_MAX_TEXTURE_SIZE (",
+                    max_tex, ")");
+    // Views per pass: bounded by the layer limit and by framebuffer memory (colour + depth,
+    // 8 bytes a drawn pixel, plus the output).
+    const size_t budget = size_t(256) << 20;
+    const size_t per_view = size_t(render) * render * 8 + size_t(d.size) * d.size * 4;
+    d.max_views_per_pass = int(std::max<size_t>(1, std::min<size_t>(size_t(max_layers), budget / per_view)));
 
     try {
-        d.init_program();
+        d.init_programs();
         gl.GenVertexArrays(1, &d.vao);
+        gl.GenVertexArrays(1, &d.dummy_vao);
         gl.GenBuffers(1, &d.slot_vbo);
         std::vector<uint32_t> slots(size_t(d.max_views_per_pass));
         for (size_t i = 0; i < slots.size(); ++i) slots[i] = uint32_t(i);
@@ -648,24 +687,18 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
     const GL& gl = context_->gl();
     const int per_pass = std::min<int>(d.max_views_per_pass, int(std::min<size_t>(views, size_t(1) << 30)));
     d.ensure_framebuffer(per_pass);
-    gl.UseProgram(d.program);
-    gl.BindVertexArray(d.vao);
     gl.ActiveTexture(GL_TEXTURE0);
     gl.BindTexture(GL_TEXTURE_BUFFER, d.view_tex);
     gl.ActiveTexture(GL_TEXTURE1);
     gl.BindTexture(GL_TEXTURE_BUFFER, d.material_tex);
     gl.ActiveTexture(GL_TEXTURE2);
     gl.BindTexture(GL_TEXTURE_2D_ARRAY, d.texture_array);
-    gl.Enable(GL_DEPTH_TEST);
     gl.DepthFunc(GL_LESS);
-    for (GLenum c = 0; c < 4; ++c) gl.Enable(GL_CLIP_DISTANCE0 + c);
-    if (d.samples > 1) gl.Enable(GL_MULTISAMPLE);
-    gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
 
     const size_t views_per_mesh = size_t(E) * K;
     std::vector<float> texels;
     std::vector<DrawCommand> commands;
-    const size_t row_bytes = size_t(d.size) * 4, view_bytes = row_bytes * size_t(d.size);
+    const size_t view_bytes = size_t(d.size) * size_t(d.size) * 4;
     for (size_t first = 0; first < views; first += size_t(per_pass)) {
         const size_t n = std::min(views - first, size_t(per_pass));
         texels.resize(n * kTexelsPerView * 4);
@@ -688,24 +721,25 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
         gl.BufferData(GL_DRAW_INDIRECT_BUFFER, GLsizeiptr(commands.size() * sizeof(DrawCommand)),
                       commands.data(), GL_STREAM_DRAW);
 
-        const Impl::Target& first_target = d.chain.front();
-        gl.BindFramebuffer(GL_FRAMEBUFFER, first_target.fbo);
-        gl.Viewport(0, 0, first_target.tile, GLsizei(n) * first_target.tile);
-        gl.Uniform1i(d.loc_views_in_pass, GLint(n));
-        gl.ClearColor(0.f, 0.f, 0.f, 0.f);
-        gl.ClearDepth(1.0);
-        gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+        d.clear_layers(d.drawn, int(n));
+        gl.UseProgram(d.program);
+        gl.BindVertexArray(d.vao);
+        gl.Enable(GL_DEPTH_TEST);
+        gl.BindFramebuffer(GL_FRAMEBUFFER, d.drawn.fbo);
+        gl.Viewport(0, 0, d.drawn.tile, d.drawn.tile);
         gl.MultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr, GLsizei(commands.size()), 0);
-        for (size_t i = 1; i < d.chain.size(); ++i) {
-            const Impl::Target &src = d.chain[i - 1], &dst = d.chain[i];
-            gl.BindFramebuffer(GL_READ_FRAMEBUFFER, src.fbo);
-            gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, dst.fbo);
-            gl.BlitFramebuffer(0, 0, src.tile, GLint(n) * src.tile, 0, 0, dst.tile, GLint(n) * dst.tile,
-                               GL_COLOR_BUFFER_BIT, src.tile == dst.tile ? GL_NEAREST : GL_LINEAR);
+        if (d.supersample > 1) {
+            // Box-filter every layer down in one instanced draw (instance = layer).
+            gl.Disable(GL_DEPTH_TEST);
+            gl.UseProgram(d.downsample);
+            gl.BindVertexArray(d.dummy_vao);
+            gl.ActiveTexture(GL_TEXTURE3);
+            gl.BindTexture(GL_TEXTURE_2D_ARRAY, d.drawn.color);
+            gl.BindFramebuffer(GL_FRAMEBUFFER, d.output.fbo);
+            gl.Viewport(0, 0, d.size, d.size);
+            gl.DrawArraysInstanced(GL_TRIANGLES, 0, 3, GLsizei(n));
         }
-        gl.BindFramebuffer(GL_READ_FRAMEBUFFER, d.chain.back().fbo);
-        gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
-        gl.ReadPixels(0, 0, d.size, GLsizei(n) * d.size, GL_RGBA, GL_UNSIGNED_BYTE, out + first * view_bytes);
+        d.read_layers(int(n), out + first * view_bytes);
         d.check_gl("orbit rendering");
     }
     gl.BindFramebuffer(GL_FRAMEBUFFER, 0);

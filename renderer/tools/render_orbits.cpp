@@ -44,7 +44,6 @@ options:
   --device N             EGL device index (default: the first hardware GPU)
   --supersample N        anti-aliasing: draw at N x size, box-filter down (1, 2, 4;
                          default 2)
-  --samples N            MSAA samples on top of that (default 1: none)
   --distance D           camera distance in bounding-sphere radii (default 3)
   --fov DEG              vertical field of view (default 40)
   --up AXIS              the files' up axis, e.g. +y (default auto: per format)
@@ -64,7 +63,7 @@ reported and skipped; the exit status is then 1. Bad options give status 2.
 
 struct Options {
     std::string out;
-    int size = 64, azimuths = 36, samples = 1, supersample = 2, batch = 8, device = -1;
+    int size = 64, azimuths = 36, supersample = 2, batch = 8, device = -1;
     std::vector<float> elevations{-10, 0, 10, 20, 30, 40, 50};
     float start_azimuth = 0, distance = 3, fov = 40;
     std::string backend = "auto", up = "auto", forward = "auto", helper;
@@ -130,7 +129,6 @@ Options parse(int argc, char** argv) {
         else if (a == "--start-azimuth") o.start_azimuth = float(parse_number(value(), a));
         else if (a == "--backend") o.backend = value();
         else if (a == "--device") o.device = parse_int(value(), a);
-        else if (a == "--samples") o.samples = parse_int(value(), a);
         else if (a == "--supersample") o.supersample = parse_int(value(), a);
         else if (a == "--distance") o.distance = float(parse_number(value(), a));
         else if (a == "--fov") o.fov = float(parse_number(value(), a));
@@ -268,7 +266,6 @@ int main(int argc, char** argv) {
     try {
         orbit::RendererOptions ro;
         ro.size = o.size;
-        ro.samples = o.samples;
         ro.supersample = o.supersample;
         ro.context.backend = orbit::parse_backend(o.backend);
         ro.context.device = o.device;
@@ -373,8 +370,7 @@ int main(int argc, char** argv) {
         meta << "{\n  \"format\": \"orbitnet-static-1\",\n  \"size\": " << o.size << ",\n  \"azimuths\": " << o.azimuths
              << ",\n  \"start_azimuth\": " << o.start_azimuth << ",\n  \"elevations\": [";
         for (size_t e = 0; e < E; ++e) meta << (e ? ", " : "") << o.elevations[e];
-        meta << "],\n  \"distance\": " << o.distance << ",\n  \"fov\": " << o.fov << ",\n  \"samples\": "
-             << renderer.samples() << ",\n  \"supersample\": " << renderer.supersample() << ",\n  \"meshes\": " << (items.size() - failed.size()) << ",\n  \"failed\": "
+        meta << "],\n  \"distance\": " << o.distance << ",\n  \"fov\": " << o.fov << ",\n  \"supersample\": " << renderer.supersample() << ",\n  \"meshes\": " << (items.size() - failed.size()) << ",\n  \"failed\": "
              << failed.size() << ",\n  \"images\": " << images << ",\n  \"backend\": \"" << ci.backend
              << "\",\n  \"gl_renderer\": \"" << ci.gl_renderer << "\"\n}\n";
         if (!failed.empty()) {

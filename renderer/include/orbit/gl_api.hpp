@@ -1,7 +1,8 @@
 #pragma once
 /**
  * \file gl_api.hpp
- * \brief The OpenGL 4.3 core functions the renderer uses, loaded at run time.
+ * \brief The OpenGL 4.3 core functions (plus ARB_shader_viewport_layer_array in GLSL) the
+ * renderer uses, loaded at run time.
  *
  * Nothing links libGL or libOpenGL: each context fills this table through its own
  * get-proc-address (eglGetProcAddress or OSMesaGetProcAddress), which keeps the EGL and the
@@ -14,6 +15,7 @@ namespace orbit {
 // X(return type, name, parameter list)
 #define ORBIT_GL_FUNCTIONS(X)                                                                     \
     X(const GLubyte*, GetString, (GLenum name))                                                  \
+    X(const GLubyte*, GetStringi, (GLenum name, GLuint index))                                    \
     X(void, GetIntegerv, (GLenum pname, GLint* data))                                             \
     X(GLenum, GetError, (void))                                                                   \
     X(void, Enable, (GLenum cap))                                                                 \
@@ -83,16 +85,29 @@ namespace orbit {
                                GLsizei w, GLsizei h, GLsizei d))                                  \
     X(void, TexParameteri, (GLenum t, GLenum pname, GLint v))                                     \
     X(void, GenerateMipmap, (GLenum target))                                                      \
-    X(void, TexBuffer, (GLenum target, GLenum format, GLuint buffer))
+    X(void, TexBuffer, (GLenum target, GLenum format, GLuint buffer))                             \
+    X(void, FramebufferTexture, (GLenum target, GLenum attachment, GLuint tex, GLint level))     \
+    X(void, FramebufferTextureLayer, (GLenum t, GLenum a, GLuint tex, GLint level, GLint layer))  \
+    X(void, DrawArraysInstanced, (GLenum mode, GLint first, GLsizei count, GLsizei instances))
+
+// Optional (GL 4.4 / 4.5): null when absent; the renderer then takes a slower path.
+#define ORBIT_GL_OPTIONAL_FUNCTIONS(X)                                                            \
+    X(void, GetTextureSubImage, (GLuint tex, GLint level, GLint x, GLint y, GLint z, GLsizei w,   \
+                                 GLsizei h, GLsizei d, GLenum f, GLenum t, GLsizei size, void* p)) \
+    X(void, ClearTexSubImage, (GLuint tex, GLint level, GLint x, GLint y, GLint z, GLsizei w,     \
+                               GLsizei h, GLsizei d, GLenum f, GLenum t, const void* data))
 
 /// Table of GL entry points; every member is non-null after a successful load.
 struct GL {
 #define ORBIT_GL_MEMBER(ret, name, params) ret(APIENTRY* name) params = nullptr;
     ORBIT_GL_FUNCTIONS(ORBIT_GL_MEMBER)
+    ORBIT_GL_OPTIONAL_FUNCTIONS(ORBIT_GL_MEMBER)
 #undef ORBIT_GL_MEMBER
 
     /// Fill the table; throws RenderError naming the first function that is missing.
     void load(void* (*get_proc)(const char*));
+    /// Whether the current context lists the extension.
+    bool has_extension(const char* name) const;
 };
 
 }  // namespace orbit

@@ -13,12 +13,14 @@
  * over black (premultiplied by coverage) and alpha is coverage, so compositing on a background
  * is rgb + (1 - alpha) * background.
  *
- * How a call is drawn: the views are laid out as a column of H x W tiles in one framebuffer, each
- * tile clipped by gl_ClipDistance; every mesh is one command of a single glMultiDrawElementsIndirect
- * with one instance per view. The column's memory order is exactly (view, row, column, channel),
- * so glReadPixels writes straight into the caller's buffer. A framebuffer holds up to
- * GL_MAX_FRAMEBUFFER_HEIGHT / (H x supersample) views (128 at 64x64, supersample 2, on llvmpipe);
- * larger calls take several passes of one draw, one box-filter blit and one readback each.
+ * How a call is drawn: every view is one layer of a 2D array framebuffer (gl_Layer from the
+ * vertex shader, GL_ARB_shader_viewport_layer_array), so a view's pixels never depend on its
+ * position in the batch. Every mesh is one command of a single glMultiDrawElementsIndirect with
+ * one instance per view; with supersampling one more instanced draw box-filters all layers; one
+ * glGetTextureSubImage then writes the layers, which are laid out exactly as (view, row,
+ * column, channel), straight into the caller's buffer. A pass holds up to
+ * GL_MAX_ARRAY_TEXTURE_LAYERS views (2048 on llvmpipe) within a 256 MiB framebuffer budget
+ * (about 1,800 views at 64x64, supersample 2); larger calls take several passes.
  */
 #include <cstdint>
 #include <map>
@@ -54,9 +56,8 @@ struct RendererOptions {
     int size = 64;            ///< H = W of every view.
     /// Anti-aliasing by supersampling: views are drawn at size x supersample and box-filtered
     /// down (1, 2 or 4). 2 (4 samples a pixel) is the default: on llvmpipe it costs about 1.7x
-    /// while 4x MSAA costs about 5x.
+    /// no anti-aliasing, while 4x MSAA cost about 5x.
     int supersample = 2;
-    int samples = 1;          ///< MSAA samples of the drawn framebuffer (1 = none).
     int texture_size = 256;   ///< Textures are resampled to this square size on upload.
     ContextOptions context;
 };
@@ -111,13 +112,11 @@ public:
     const ContextInfo& context_info() const;
     RendererStats stats() const;
     int size() const { return options_.size; }
-    int samples() const { return samples_; }
     int supersample() const { return options_.supersample; }
 
 private:
     struct Impl;
     RendererOptions options_;
-    int samples_ = 1;
     std::shared_ptr<GLContext> context_;
     std::unique_ptr<Impl> impl_;
 };

@@ -1,0 +1,349 @@
+"""The renderer through its Python API: geometry, colour, determinism, layout, errors."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from orbitnet import meshes
+from orbitnet.render import Lighting, MeshRef, RenderError, Renderer, RenderWarning, composite
+
+from conftest import box_arrays, coverage
+
+FLAT = {"ambient": 1.0, "diffuse": 0.0, "specular": 0.0}  # unlit: colours come out as given
+
+
+def test_shapes_dtypes_and_out_reuse(renderer):
+    v, f = box_arrays()
+    m = renderer.add_mesh(v, f)
+    imgs = renderer.render_orbits([m, m], azimuths=5, elevations=[-10, 30, 50])
+    assert imgs.shape == (2, 3, 5, 32, 32, 4) and imgs.dtype == np.uint8 and imgs.flags.c_contiguous
+    out = np.zeros_like(imgs)
+    back = renderer.render_orbits([m, m], azimuths=5, elevations=[-10, 30, 50], out=out)
+    assert back is out
+    assert np.array_equal(out, imgs)
+    renderer.unload(m)
+
+
+def test_silhouette_area_follows_azimuth(renderer):
+    # A box four times longer along x than across: end-on at 0 and 180, side-on at 90 and 270.
+    v, f = box_arrays(1.0, 0.25, 0.25)
+    m = renderer.add_mesh(v, f)
+    az = np.arange(0, 360, 15.0)
+    imgs = renderer.render_orbits([m], azimuths=az, elevations=[0])[0, 0]
+    area = np.array([coverage(i) for i in imgs])
+    assert area[az == 90][0] > 2.0 * area[az == 0][0]  # perspective enlarges the near end
+    # Monotonic from end-on to side-on, and periodic with period 180.
+    quarter = area[(az >= 0) & (az <= 90)]
+    assert np.all(np.diff(quarter) >= -2)
+    assert np.allclose(area[:12], area[12:], atol=0.02 * area.max())
+    renderer.unload(m)
+
+
+def test_mirror_symmetric_mesh_gives_mirrored_views(renderer):
+    # Box symmetric about the x-z plane, light in that plane: azimuth +a and -a are mirror images.
+    v, f = box_arrays(1.0, 0.4, 0.3)
+    m = renderer.add_mesh(v, f)
+    light = {"azimuth": 0.0, "elevation": 45.0}
+    imgs = renderer.render_orbits([m], azimuths=[35.0, -35.0], elevations=[20], lighting=light)[0, 0]
+    a, b = imgs[0].astype(int), imgs[1, :, ::-1].astype(int)
+    assert np.abs(a - b).mean() < 1.0
+    assert coverage(imgs[0]) == pytest.approx(coverage(imgs[1]), abs=2)
+    # ...and not the identity: the views themselves differ.
+    assert np.abs(imgs[0].astype(int) - imgs[1].astype(int)).mean() > 5
+    renderer.unload(m)
+
+
+def test_texture_appears_upright_with_its_colours():
+    r = Renderer(size=64)
+    q = meshes.textured_quad()
+    m = r.add(q)
+    img = r.render_orbits([m], azimuths=1, elevations=[0], lighting=FLAT)[0, 0, 0]
+    # Seen from +x the quad's quadrants are red (top-left), green, blue, yellow (bottom-right).
+    probes = {(20, 20): (255, 0, 0), (20, 44): (0, 255, 0), (44, 20): (0, 0, 255), (44, 44): (255, 255, 0)}
+    for (row, col), rgb in probes.items():
+        assert np.abs(img[row, col, :3].astype(int) - rgb).max() <= 8, (row, col, img[row, col])
+        assert img[row, col, 3] == 255
+    assert img[0, 0, 3] == 0  # background is transparent
+
+
+def test_front_and_back_cues_of_the_procedural_car():
+    r = Renderer(size=64)
+    m = r.add(meshes.procedural_car(3))
+    front, back = r.render_orbits([m], azimuths=[0.0, 180.0], elevations=[10], lighting=FLAT)[0, 0]
+
+    def count(img, color):
+        return int((np.abs(img[..., :3].astype(int) - color[:3]).max(-1) <= 20).sum())
+
+    assert count(front, meshes.HEADLIGHT_COLOR) > count(back, meshes.HEADLIGHT_COLOR) + 3
+    assert count(back, meshes.TAILLIGHT_COLOR) > count(front, meshes.TAILLIGHT_COLOR) + 3
+
+
+def test_deterministic_and_seeded_lighting_jitter(renderer):
+    m = renderer.add(meshes.procedural_car(1))
+    light = Lighting(jitter=1.0)
+    a = renderer.render_orbits([m, m], azimuths=4, elevations=[20], lighting=light, seed=7)
+    b = renderer.render_orbits([m, m], azimuths=4, elevations=[20], lighting=light, seed=7)
+    c = renderer.render_orbits([m, m], azimuths=4, elevations=[20], lighting=light, seed=8)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    # Jitter is per object: the two copies of the same mesh are lit differently.
+    assert not np.array_equal(a[0], a[1])
+    # Coverage does not depend on lighting.
+    assert np.array_equal(a[..., 3], c[..., 3])
+    renderer.unload(m)
+
+
+def test_continuous_start_azimuths_and_offsets_compose(renderer):
+    m = renderer.add(meshes.procedural_car(2))
+    a = renderer.render_orbits([m], azimuths=[12.5], elevations=[15], start_azimuths=[0.0])
+    b = renderer.render_orbits([m], azimuths=[0.0], elevations=[15], start_azimuths=[12.5])
+    c = renderer.render_orbits([m], azimuths=[0.0], elevations=[15], start_azimuths=[12.5 + 360.0])
+    d = renderer.render_orbits([m], azimuths=[0.0], elevations=[15], start_azimuths=[13.5])
+    assert np.array_equal(a, b) and np.array_equal(b, c)
+    assert not np.array_equal(b, d)  # one degree shows
+    renderer.unload(m)
+
+
+def test_per_object_elevations_match_separate_calls(renderer):
+    m1, m2 = renderer.add(meshes.procedural_car(4)), renderer.add(meshes.cube())
+    both = renderer.render_orbits([m1, m2], azimuths=3, elevations=np.array([[0, 40], [-10, 50]]))
+    one = renderer.render_orbits([m1], azimuths=3, elevations=[0, 40])
+    two = renderer.render_orbits([m2], azimuths=3, elevations=[-10, 50])
+    assert np.array_equal(both[0], one[0]) and np.array_equal(both[1], two[0])
+    renderer.unload(m1)
+    renderer.unload(m2)
+
+
+def test_many_views_span_several_passes_in_order(renderer):
+    # More views than one framebuffer pass holds: order and content must survive the split.
+    m = renderer.add(meshes.procedural_car(5))
+    per_pass = renderer.stats()["views_per_pass"]
+    B = per_pass // 36 + 2
+    imgs = renderer.render_orbits([m] * B, azimuths=36, elevations=[20])
+    single = renderer.render_orbits([m], azimuths=36, elevations=[20])
+    for b in range(B):
+        assert np.array_equal(imgs[b], single[0])
+    renderer.unload(m)
+
+
+def test_elevation_changes_the_view(renderer):
+    m = renderer.add(meshes.procedural_car(0))
+    imgs = renderer.render_orbits([m], azimuths=[90.0], elevations=[0, 60])[0, :, 0]
+    # From above the car's footprint (length x width) is seen: more pixels than its side at 0.
+    assert coverage(imgs[1]) > coverage(imgs[0])
+    renderer.unload(m)
+
+
+def test_antialiasing_gives_partial_coverage_at_edges():
+    v, f = box_arrays(1.0, 0.5, 0.5)
+    aa, hard = Renderer(size=32, supersample=2), Renderer(size=32, supersample=1)
+    a = aa.render_orbits([aa.add_mesh(v, f)], azimuths=[30.0], elevations=[20])[0, 0, 0, ..., 3]
+    h = hard.render_orbits([hard.add_mesh(v, f)], azimuths=[30.0], elevations=[20])[0, 0, 0, ..., 3]
+    assert set(np.unique(h)) <= {0, 255}
+    partial = ((a > 0) & (a < 255)).sum()
+    assert partial > 20  # edge pixels are blended
+    assert abs(int((a > 127).sum()) - int((h > 127).sum())) < 0.1 * (h > 127).sum()
+
+
+def test_concurrent_threads_share_a_renderer_safely(renderer):
+    m = renderer.add(meshes.procedural_car(6))
+    expected = renderer.render_orbits([m] * 4, azimuths=12, elevations=[10, 30])
+    results, errors = [], []
+
+    def work():
+        try:
+            for _ in range(3):
+                results.append(renderer.render_orbits([m] * 4, azimuths=12, elevations=[10, 30]))
+        except Exception as e:  # surfaced below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    assert len(results) == 9 and all(np.array_equal(r, expected) for r in results)
+    renderer.unload(m)
+
+
+def test_info_reports_backend_and_gl_strings(renderer):
+    info = renderer.info()
+    assert info["backend"] in {"egl-device", "egl-surfaceless", "osmesa"}
+    assert info["gl_version"].startswith("4.") and info["gl_renderer"]
+    assert isinstance(info["hardware"], bool)
+    assert "llvmpipe" not in info["gl_renderer"] or info["hardware"] is False
+
+
+def test_backends_agree_within_one_level(backend_renderer):
+    # Same mesh, same view, every available backend: identical up to a level of rounding.
+    ref = Renderer(size=32)
+    v, f = box_arrays(1.0, 0.4, 0.3)
+    want = ref.render_orbits([ref.add_mesh(v, f)], azimuths=[40.0], elevations=[25])
+    got = backend_renderer.render_orbits([backend_renderer.add_mesh(v, f)], azimuths=[40.0], elevations=[25])
+    assert np.abs(want.astype(int) - got.astype(int)).max() <= 2
+    assert backend_renderer.info()["gl_version"].startswith("4.")
+
+
+def test_environment_backend_applies_only_without_an_explicit_one(monkeypatch):
+    monkeypatch.setenv("ORBITNET_GL_BACKEND", "egl-surfaceless")
+    try:
+        assert Renderer(size=16).info()["backend"] == "egl-surfaceless"
+    except RenderError as e:
+        pytest.skip(f"egl-surfaceless unavailable: {e}")
+    assert Renderer(size=16, backend="egl-device").info()["backend"] == "egl-device"
+    monkeypatch.setenv("ORBITNET_GL_BACKEND", "vulkan")
+    with pytest.raises(ValueError, match="ORBITNET_GL_BACKEND.*'vulkan'"):
+        Renderer(size=16)
+
+
+def test_memory_stays_flat_over_load_unload_cycles(renderer, tmp_path):
+    car = meshes.procedural_car(7)
+    quad_file = meshes.textured_quad().save_obj(tmp_path / "quad.obj")
+    renderer.unload(renderer.add(car))
+    renderer.unload(renderer.load(quad_file, up="+z", forward="+x"))
+    before = renderer.stats()
+    for i in range(150):
+        a = renderer.add(car)
+        b = renderer.load(quad_file, up="+z", forward="+x") if i % 10 == 0 else None
+        renderer.render_orbits([a], azimuths=2, elevations=[0])
+        renderer.unload(a)
+        if b is not None:
+            renderer.unload(b)
+    after = renderer.stats()
+    for key in ("vertex_capacity", "index_capacity", "material_capacity", "texture_layer_capacity"):
+        assert after[key] == before[key], key
+    assert after["meshes"] == before["meshes"]
+
+
+def test_meshes_grow_the_cache_and_stay_correct(renderer):
+    # Enough meshes to force the GPU buffers (and texture array) to grow while others are resident.
+    first = renderer.add(meshes.procedural_car(8))
+    before = renderer.render_orbits([first], azimuths=4, elevations=[20])
+    many = [renderer.add(meshes.procedural_car(s)) for s in range(20)]
+    tex = [renderer.add(meshes.textured_quad()) for _ in range(12)]
+    assert renderer.stats()["vertex_capacity"] >= renderer.stats()["vertices"]
+    after = renderer.render_orbits([first], azimuths=4, elevations=[20])
+    assert np.array_equal(before, after)
+    img = renderer.render_orbits([tex[-1]], azimuths=1, elevations=[0], lighting=FLAT)[0, 0, 0]
+    assert img[8, 8, 0] > 200 and img[8, 8, 1] < 40  # top-left quadrant still red
+    for m in [first, *many, *tex]:
+        renderer.unload(m)
+
+
+# -- bad input -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"size": 0}, r"size must be within \[1, 4096\] pixels, got 0"),
+    ({"supersample": 3}, r"supersample must be 1, 2 or 4, got 3"),
+    ({"texture_size": 100}, r"texture_size must be a power of two"),
+    ({"backend": "vulkan"}, r"backend must be one of .* got 'vulkan'"),
+    ({"size": 64.5}, r"size must be an integer"),
+    ({"device": -2}, r"device must be a non-negative integer"),
+])
+def test_bad_renderer_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        Renderer(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"azimuths": 0}, r"azimuths must be at least 1, got 0"),
+    ({"azimuths": []}, r"azimuths must be a positive int or a non-empty 1-D sequence"),
+    ({"elevations": [120]}, r"elevations must be within \[-90, 90\] degrees, got 120"),
+    ({"elevations": [float("nan")]}, r"elevations must be within \[-90, 90\] degrees, got nan"),
+    ({"elevations": np.zeros((3, 2))}, r"elevations must be a scalar, \(E,\) or \(B, E\)"),
+    ({"start_azimuths": [0, 1]}, r"start_azimuths must be a scalar or have shape \(1,\)"),
+    ({"lighting": {"ambiant": 0.3}}, r"unknown lighting keys \['ambiant'\]"),
+    ({"lighting": {"jitter": 2}}, r"lighting jitter must be within \[0, 1\], got 2"),
+    ({"distance": 0.5}, r"camera distance must be > 1"),
+    ({"fov": 180}, r"fov must be within \(0, 180\) degrees"),
+    ({"seed": -1}, r"seed must be a non-negative integer"),
+    ({"out": np.zeros((1, 1, 36, 32, 32, 3), np.uint8)}, r"out must be a uint8 array of shape \(1, 1, 36, 32, 32, 4\)"),
+    ({"out": np.zeros((1, 1, 36, 32, 32, 4), np.float32)}, r"out must be a uint8 array"),
+])
+def test_bad_render_arguments(renderer, kwargs, message):
+    m = renderer.add(meshes.cube())
+    with pytest.raises(ValueError, match=message):
+        renderer.render_orbits([m], **kwargs)
+    # The renderer keeps working after the error.
+    assert renderer.render_orbits([m], azimuths=2).shape == (1, 1, 2, 32, 32, 4)
+    renderer.unload(m)
+
+
+def test_out_must_be_contiguous_and_writeable(renderer):
+    m = renderer.add(meshes.cube())
+    wide = np.zeros((1, 1, 2, 32, 64, 4), np.uint8)[:, :, :, :, ::2]
+    with pytest.raises(ValueError, match="C-contiguous and writeable"):
+        renderer.render_orbits([m], azimuths=2, out=wide)
+    ro = np.zeros((1, 1, 2, 32, 32, 4), np.uint8)
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="C-contiguous and writeable"):
+        renderer.render_orbits([m], azimuths=2, out=ro)
+    renderer.unload(m)
+
+
+def test_unknown_or_unloaded_mesh(renderer):
+    m = renderer.add(meshes.cube())
+    renderer.unload(m)
+    with pytest.raises(ValueError, match=rf"unknown mesh handle {m.handle}"):
+        renderer.render_orbits([m])
+    with pytest.raises(ValueError, match="unknown mesh handle"):
+        renderer.unload(m)
+
+
+@pytest.mark.parametrize("build, message", [
+    (lambda: (np.zeros((0, 3)), np.zeros((0, 3), int)), r"vertices must have shape \(V, 3\) with V > 0"),
+    (lambda: (np.zeros((3, 2)), np.array([[0, 1, 2]])), r"vertices must have shape \(V, 3\)"),
+    (lambda: (np.eye(3), np.array([[0, 1, 3]])), r"faces refer to vertex 3, outside \[0, 3\)"),
+    (lambda: (np.eye(3), np.array([[0.0, 1.0, 2.0]])), r"faces must be integers"),
+    (lambda: (np.array([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]]), np.array([[0, 1, 2]])), r"vertices must be finite"),
+    (lambda: (np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]]), np.array([[0, 1, 2]])), r"degenerate geometry"),
+    (lambda: (np.ones((3, 3)), np.array([[0, 1, 2]])), r"degenerate geometry"),
+])
+def test_bad_numpy_meshes(renderer, build, message):
+    v, f = build()
+    with pytest.raises(ValueError, match=message):
+        renderer.add_mesh(v, f)
+
+
+def test_bad_colors_and_textures(renderer):
+    v, f = box_arrays()
+    with pytest.raises(ValueError, match=r"colors must have shape \(V, 3\) or \(V, 4\)"):
+        renderer.add_mesh(v, f, colors=np.zeros((3, 4), np.uint8))
+    with pytest.raises(ValueError, match=r"float colors must be within \[0, 1\]"):
+        renderer.add_mesh(v, f, colors=np.full((len(v), 3), 2.0))
+    with pytest.raises(ValueError, match="a texture needs uvs"):
+        renderer.add_mesh(v, f, texture=np.zeros((4, 4, 3), np.uint8))
+    with pytest.raises(ValueError, match=r"texture must be uint8"):
+        renderer.add_mesh(v, f, uvs=np.zeros((len(v), 2)), texture=np.zeros((4, 4), np.uint8))
+
+
+def test_float_colors_and_rgb_are_accepted(renderer):
+    v, f = box_arrays()
+    m = renderer.add_mesh(v, f, colors=np.tile([0.0, 0.0, 1.0], (len(v), 1)))
+    img = renderer.render_orbits([m], azimuths=[30.0], elevations=[20], lighting=FLAT)[0, 0, 0]
+    covered = img[..., 3] == 255
+    assert covered.sum() > 50
+    assert np.all(img[covered][:, 2] >= 250) and np.all(img[covered][:, :2] <= 5)
+    renderer.unload(m)
+
+
+def test_composite_blends_premultiplied_colour():
+    img = np.zeros((2, 2, 4), np.uint8)
+    img[0, 0] = (200, 0, 0, 255)
+    img[0, 1] = (100, 0, 0, 128)   # half covered red over black
+    out = composite(img, 100.0)
+    assert tuple(out[0, 0]) == (200, 0, 0)  # fully covered: the colour itself
+    assert tuple(out[1, 1]) == (100, 100, 100)
+    assert abs(int(out[0, 1, 0]) - 150) <= 1 and abs(int(out[0, 1, 1]) - 50) <= 1
+    with pytest.raises(ValueError, match="images must be uint8"):
+        composite(np.zeros((2, 2, 3), np.uint8), 0)
+
+
+def test_meshref_is_usable_as_int(renderer):
+    m = renderer.add(meshes.cube())
+    assert isinstance(m, MeshRef) and int(m) == m.handle and m.triangles == 12
+    assert renderer.render_orbits(m.handle, azimuths=1).shape[0] == 1
+    renderer.unload(m)
