@@ -49,9 +49,7 @@ Texture read_texture(const std::string& path) {
 
 Texture read_texture_memory(const uint8_t* data, size_t size, const std::string& hint) {
     OIIO::Filesystem::IOMemReader proxy(const_cast<uint8_t*>(data), size);
-    OIIO::ImageSpec config;
-    config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
-    auto in = OIIO::ImageInput::open(hint, &config);
+    auto in = OIIO::ImageInput::open(hint, nullptr, &proxy);
     return read_from(std::move(in), hint);
 }
 

@@ -160,6 +160,14 @@ MeshData import_mesh_in_process(const std::string& path) {
         }
     }
     ORBIT_CHECK(!out.indices.empty(), path, ": the scene contains no triangles");
+    // Formats without materials (PLY, OBJ without .mtl) get assimp's grey default material; it
+    // must not darken the file's own vertex colours.
+    for (unsigned mi = 0; mi < scene->mNumMeshes; ++mi) {
+        const aiMesh* mesh = scene->mMeshes[mi];
+        Material& m = out.materials[mesh->mMaterialIndex];
+        if (mesh->mColors[0] && m.name == AI_DEFAULT_MATERIAL_NAME && m.texture < 0)
+            m.diffuse = {1.f, 1.f, 1.f, m.diffuse[3]};
+    }
     return out;
 }
 
