@@ -93,9 +93,9 @@ def test_torcs_cars_load_textured_and_render(r, torcs_dir):
     imgs = r.render_orbits(refs, azimuths=[0.0, 90.0, 180.0], elevations=[0])
     for b, name in enumerate(TORCS_CARS):
         front, side, back = imgs[b, 0]
-        # Upright with the length along x: seen level, the side is much larger than front or back.
-        assert coverage(side) > 1.3 * coverage(front), name
-        assert coverage(side) > 1.3 * coverage(back), name
+        # Upright with the length along x: seen level, the side is much wider than front or back.
+        width = [np.ptp(np.nonzero(v[..., 3].max(0) > 127)[0]) for v in (front, side, back)]
+        assert width[1] > 1.6 * width[0] and width[1] > 1.6 * width[2], (name, width)
         # Wheels on the ground: the lowest covered row is at the same height in every view.
         lowest = [np.nonzero(v[..., 3].max(1) > 127)[0].max() for v in (front, side, back)]
         assert max(lowest) - min(lowest) <= 2, name
