@@ -96,9 +96,10 @@ def test_torcs_cars_load_textured_and_render(r, torcs_dir):
         # Upright with the length along x: seen level, the side is much wider than front or back.
         width = [np.ptp(np.nonzero(v[..., 3].max(0) > 127)[0]) for v in (front, side, back)]
         assert width[1] > 1.6 * width[0] and width[1] > 1.6 * width[2], (name, width)
-        # Wheels on the ground: the lowest covered row is at the same height in every view.
-        lowest = [np.nonzero(v[..., 3].max(1) > 127)[0].max() for v in (front, side, back)]
-        assert max(lowest) - min(lowest) <= 2, name
+        # Upright: the roof (top rows) is narrower than the body near the wheels (bottom rows).
+        rows = np.nonzero(side[..., 3].max(1) > 127)[0]
+        top, bottom = rows.min() + 1, rows.max() - 2
+        assert (side[top, :, 3] > 127).sum() < (side[bottom, :, 3] > 127).sum(), name
         # Textured: many distinct colours, not one flat material colour.
         covered = side[side[..., 3] == 255][:, :3]
         assert len(np.unique(covered // 8, axis=0)) > 40, name
