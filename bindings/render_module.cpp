@@ -105,6 +105,11 @@ PYBIND11_MODULE(_render, m) {
     });
 
     m.def("list_egl_devices", &list_egl_devices, "Descriptions of the EGL devices this process sees.");
+    m.def("library_versions", [] {
+        py::dict d;
+        for (const auto& kv : library_versions()) d[py::str(kv.first)] = kv.second;
+        return d;
+    }, "Versions of assimp and OpenImageIO in use.");
 
     py::class_<Renderer>(m, "Renderer")
         .def(py::init([](int size, int supersample, int texture_size, const std::string& backend, int device,
@@ -123,8 +128,9 @@ PYBIND11_MODULE(_render, m) {
              py::arg("device"), py::arg("require_hardware"))
         .def("load",
              [](Renderer& r, const std::string& path, const std::string& helper, bool isolate,
-                const std::string& up, const std::string& forward, bool normalize, double timeout) {
-                 ImportOptions io{up, forward, normalize, timeout};
+                const std::string& up, const std::string& forward, bool normalize, double timeout,
+                size_t max_memory_mb) {
+                 ImportOptions io{up, forward, normalize, timeout, max_memory_mb};
                  // Parse the axes before the (slow) import so bad options fail fast.
                  if (up != "auto") parse_axis(up, "up");
                  if (forward != "auto") parse_axis(forward, "forward");
@@ -132,14 +138,15 @@ PYBIND11_MODULE(_render, m) {
                  uint32_t handle = 0;
                  {
                      py::gil_scoped_release release;
-                     mesh = isolate ? import_mesh_isolated(path, helper, timeout) : import_mesh_in_process(path);
+                     mesh = isolate ? import_mesh_isolated(path, helper, timeout, max_memory_mb)
+                                    : import_mesh_in_process(path);
                      prepare_mesh(mesh, io, path);
                      handle = r.add_mesh(mesh);
                  }
                  return mesh_result(handle, mesh);
              },
              py::arg("path"), py::arg("helper"), py::arg("isolate"), py::arg("up"), py::arg("forward"),
-             py::arg("normalize"), py::arg("timeout"))
+             py::arg("normalize"), py::arg("timeout"), py::arg("max_memory_mb"))
         .def("add_mesh",
              [](Renderer& r, carray<float> vertices, carray<int64_t> faces, py::object colors, py::object uvs,
                 py::object texture, const std::string& name, const std::string& up, const std::string& forward,
@@ -149,7 +156,7 @@ PYBIND11_MODULE(_render, m) {
                  {
                      py::gil_scoped_release release;
                      try {
-                         prepare_mesh(mesh, ImportOptions{up, forward, normalize, 0}, name);
+                         prepare_mesh(mesh, ImportOptions{up, forward, normalize, 0, 0}, name);
                      } catch (const RenderError& e) {
                          throw ArgumentError(e.what());  // arrays are arguments: ValueError
                      }

@@ -33,7 +33,7 @@ import numpy as np
 from . import _render
 from ._render import RenderError
 
-__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite",
+__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite", "library_versions",
            "list_egl_devices", "import_helper_path"]
 
 
@@ -89,6 +89,11 @@ def import_helper_path() -> str:
 def list_egl_devices() -> list[str]:
     """Descriptions of the EGL devices this process can see (``software``/``hardware``, DRM node, CUDA index)."""
     return list(_render.list_egl_devices())
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the libraries that read mesh and image files (assimp, OpenImageIO)."""
+    return dict(_render.library_versions())
 
 
 def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
@@ -172,7 +177,8 @@ class Renderer:
 
     # -- meshes --------------------------------------------------------------------------------
     def load(self, path: str | os.PathLike, up: str = "auto", forward: str = "auto",
-             normalize: bool = True, isolate: bool = True, timeout: float = 60.0) -> MeshRef:
+             normalize: bool = True, isolate: bool = True, timeout: float = 60.0,
+             max_memory_mb: int = 4096) -> MeshRef:
         """Import a mesh file with assimp, normalise it and upload it.
 
         Parameters
@@ -190,6 +196,9 @@ class Renderer:
             :class:`RenderError` instead of killing this process.
         timeout : float
             Seconds before an isolated import is killed.
+        max_memory_mb : int
+            Address-space limit of the isolated importer in MiB (0: none); some malformed files
+            make assimp allocate without bound.
 
         Returns
         -------
@@ -208,8 +217,10 @@ class Renderer:
         path = os.fspath(path)
         if not isinstance(timeout, (int, float)) or not timeout > 0:
             raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
+        if isinstance(max_memory_mb, bool) or not isinstance(max_memory_mb, (int, np.integer)) or max_memory_mb < 0:
+            raise ValueError(f"max_memory_mb must be a non-negative integer, got {max_memory_mb!r}")
         result = self._impl.load(path, import_helper_path(), bool(isolate), str(up), str(forward),
-                                 bool(normalize), float(timeout))
+                                 bool(normalize), float(timeout), int(max_memory_mb))
         return self._ref(result, path)
 
     def add_mesh(self, vertices, faces, colors=None, uvs=None, texture=None, *, name: str = "mesh",

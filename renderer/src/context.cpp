@@ -105,10 +105,19 @@ std::shared_ptr<GLContext> create(Backend backend, const ContextOptions& options
     throw ArgumentError("internal: cannot create backend " + backend_name(backend));
 }
 
+/// The GL library a backend lives in: EGL (device and surfaceless share Mesa's libEGL and its
+/// llvmpipe screen) or OSMesa (its own copy of gallium).
+enum Library { kEGL = 1, kOSMesa = 2 };
+int library_of(Backend b) { return b == Backend::OSMesa ? kOSMesa : kEGL; }
+
 struct Registry {
     std::mutex mutex;
     pid_t pid = 0;
     std::map<std::tuple<int, int, bool>, std::shared_ptr<GLContext>> contexts;
+    int initialised = 0;  ///< Libraries this process has created contexts with.
+    /// Libraries initialised before a fork() in an ancestor: unusable here (their driver threads
+    /// did not survive the fork; llvmpipe and NVIDIA's driver then hang).
+    int inherited = 0;
 };
 
 Registry& registry() {
@@ -137,6 +146,8 @@ std::shared_ptr<GLContext> acquire_context(const ContextOptions& requested) {
         // them (destroying would act on the parent's driver state).
         for (auto& kv : reg.contexts) new std::shared_ptr<GLContext>(std::move(kv.second));
         reg.contexts.clear();
+        if (reg.pid != 0) reg.inherited |= reg.initialised;
+        reg.initialised = 0;
         reg.pid = getpid();
     }
     const auto key = std::make_tuple(static_cast<int>(options.backend), options.device,
@@ -145,6 +156,15 @@ std::shared_ptr<GLContext> acquire_context(const ContextOptions& requested) {
 
     std::string failures;
     for (Backend b : candidates(options.backend)) {
+        if (reg.inherited & library_of(b)) {
+            failures += "\n  " + backend_name(b) + ": the parent process initialised " +
+                        (library_of(b) == kOSMesa ? "OSMesa" : "EGL") +
+                        " before fork(); its driver threads do not survive a fork, so it cannot be "
+                        "used in this process (create renderers only in the workers, or start them "
+                        "with the 'spawn' or 'forkserver' method)";
+            continue;
+        }
+        reg.initialised |= library_of(b);  // even a failed attempt may have started the driver
         try {
             auto ctx = create(b, options);
             ORBIT_CHECK(!options.require_hardware || ctx->info().hardware, backend_name(b),

@@ -43,6 +43,12 @@ Texture read_from(std::unique_ptr<OIIO::ImageInput> in, const std::string& label
 
 }  // namespace
 
+std::string assimp_version();  // import_assimp.cpp
+
+std::vector<std::pair<std::string, std::string>> library_versions() {
+    return {{"assimp", assimp_version()}, {"openimageio", OIIO_VERSION_STRING}};
+}
+
 Texture read_texture(const std::string& path) {
     return read_from(OIIO::ImageInput::open(path), path);
 }

@@ -4,6 +4,8 @@
 #include <assimp/scene.h>
 #include <sys/stat.h>
 
+#include <assimp/version.h>
+
 #include <assimp/Importer.hpp>
 #include <cctype>
 #include <map>
@@ -62,6 +64,11 @@ Texture decode_embedded(const aiTexture* tex, const std::string& label) {
 }
 
 }  // namespace
+
+std::string assimp_version() {
+    return std::to_string(aiGetVersionMajor()) + "." + std::to_string(aiGetVersionMinor()) + "." +
+           std::to_string(aiGetVersionPatch());
+}
 
 MeshData import_mesh_in_process(const std::string& path) {
     ORBIT_CHECK(is_file(path), path, ": no such file");

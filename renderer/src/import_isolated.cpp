@@ -37,7 +37,7 @@ std::string signal_text(int sig) {
 }  // namespace
 
 MeshData import_mesh_isolated(const std::string& path, const std::string& helper,
-                              double timeout_s) {
+                              double timeout_s, size_t max_memory_mb) {
     struct stat st{};
     ORBIT_CHECK(stat(path.c_str(), &st) == 0, path, ": no such file");
     ORBIT_CHECK(S_ISREG(st.st_mode), path, ": not a regular file");
@@ -56,8 +56,8 @@ MeshData import_mesh_isolated(const std::string& path, const std::string& helper
     posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
     posix_spawn_file_actions_adddup2(&actions, out_w.fd, 1);
     posix_spawn_file_actions_adddup2(&actions, err_w.fd, 2);
-    std::string arg0 = helper, arg1 = path;
-    char* argv[] = {arg0.data(), arg1.data(), nullptr};
+    std::string arg0 = helper, arg1 = "--max-memory-mb", arg2 = std::to_string(max_memory_mb), arg3 = path;
+    char* argv[] = {arg0.data(), arg1.data(), arg2.data(), arg3.data(), nullptr};
     pid_t pid = -1;
     const int rc = posix_spawn(&pid, helper.c_str(), &actions, nullptr, argv, environ);
     posix_spawn_file_actions_destroy(&actions);
@@ -119,6 +119,9 @@ MeshData import_mesh_isolated(const std::string& path, const std::string& helper
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
     while (!err_text.empty() && (err_text.back() == '\n' || err_text.back() == '\r')) err_text.pop_back();
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 4)
+        throw RenderError(detail::format(path, ": the importer ran out of its ", max_memory_mb,
+                                         " MiB memory limit (", err_text, ")"));
     if (WIFSIGNALED(status))
         throw RenderError(detail::format(path, ": the importer crashed with ",
                                          signal_text(WTERMSIG(status)),

@@ -50,6 +50,7 @@ options:
   --forward AXIS         the files' front axis, e.g. -z (default auto: per format)
   --batch N              meshes rendered per call (default 8)
   --timeout S            kill an import that takes longer (default 60)
+  --max-memory MB        memory limit of each import (default 4096; 0 = none)
   --import-helper PATH   the orbit_import executable (default: next to this one)
   --include-lods         also render TORCS NAME-lodN.acc files
   -q, --quiet            no progress output
@@ -68,6 +69,7 @@ struct Options {
     float start_azimuth = 0, distance = 3, fov = 40;
     std::string backend = "auto", up = "auto", forward = "auto", helper;
     double timeout = 60;
+    int max_memory = 4096;
     bool include_lods = false, quiet = false, info = false;
     std::vector<std::string> inputs;
 };
@@ -136,6 +138,7 @@ Options parse(int argc, char** argv) {
         else if (a == "--forward") o.forward = value();
         else if (a == "--batch") o.batch = parse_int(value(), a);
         else if (a == "--timeout") o.timeout = parse_number(value(), a);
+        else if (a == "--max-memory") o.max_memory = parse_int(value(), a);
         else if (a == "--import-helper") o.helper = value();
         else if (a == "--include-lods") o.include_lods = true;
         else if (a == "-q" || a == "--quiet") o.quiet = true;
@@ -318,7 +321,8 @@ int main(int argc, char** argv) {
                     orbit::ImportOptions io;
                     io.up = o.up;
                     io.forward = o.forward;
-                    orbit::MeshData mesh = orbit::import_mesh_isolated(items[i].path, helper, o.timeout);
+                    orbit::MeshData mesh = orbit::import_mesh_isolated(items[i].path, helper, o.timeout,
+                                                                               size_t(std::max(0, o.max_memory)));
                     orbit::prepare_mesh(mesh, io, items[i].path);
                     for (const auto& w : mesh.warnings)
                         std::fprintf(stderr, "render_orbits: warning: %s: %s\n", items[i].path.c_str(), w.c_str());

@@ -70,6 +70,9 @@ struct ImportOptions {
     std::string forward = "auto";
     bool normalize = true;       ///< Centre and scale to a unit bounding sphere.
     double timeout_s = 60.0;     ///< Isolated import only: kill the importer after this long.
+    /// Isolated import only: address-space limit of the importer in MiB (0 = none), so that a
+    /// file that makes assimp allocate without bound fails cleanly instead of exhausting memory.
+    size_t max_memory_mb = 4096;
 };
 
 /**
@@ -101,9 +104,10 @@ MeshData import_mesh_in_process(const std::string& path);
  * A crash, abort or hang of the importer becomes a RenderError naming the file and the signal or
  * the timeout; the caller's process is unaffected.
  * \param helper path of the orbit_import executable.
+ * \param max_memory_mb address-space limit of the child in MiB (0 = unlimited).
  */
 MeshData import_mesh_isolated(const std::string& path, const std::string& helper,
-                              double timeout_s);
+                              double timeout_s, size_t max_memory_mb = 4096);
 
 /**
  * \brief Apply the axis mapping and normalisation; validate the geometry.
@@ -120,6 +124,9 @@ void generate_normals(MeshData& mesh);
 std::vector<uint8_t> serialize_mesh(const MeshData& mesh);
 /// Inverse of serialize_mesh(); throws RenderError on a truncated or corrupt blob.
 MeshData deserialize_mesh(const uint8_t* data, size_t size, const std::string& path);
+
+/// Versions of the libraries that read files: {"assimp": "5.2.5", "openimageio": "2.4.7"}.
+std::vector<std::pair<std::string, std::string>> library_versions();
 
 /// Decode an image file to RGBA8, bottom row first (OpenImageIO). Throws RenderError.
 Texture read_texture(const std::string& path);
