@@ -207,19 +207,25 @@ void collect(const std::string& dir, bool include_lods, std::vector<std::string>
 }
 
 /// Dataset-wide mesh id: path under the given root without extension, '/' -> '__';
-/// ShapeNet's <synset>/<id>/models/model_normalized.obj becomes <synset>__<id>.
+/// ShapeNet's <synset>/<id>/models/model_normalized.obj becomes <synset>__<id> and a TORCS
+/// car's <car>/<car>.acc becomes <car>.
 std::string mesh_id(const std::string& root, const std::string& path) {
     std::string rel = path;
     if (!root.empty() && path.compare(0, root.size(), root) == 0) rel = path.substr(root.size());
     while (!rel.empty() && rel[0] == '/') rel.erase(0, 1);
+    if (rel.empty()) rel = path.substr(path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
     const std::string shapenet = "/models/model_normalized.";
-    if (auto p = rel.find(shapenet); p != std::string::npos) rel = rel.substr(0, p);
-    else if (auto dot = rel.find_last_of('.'); dot != std::string::npos && dot > rel.find_last_of('/') + 0)
-        rel = rel.substr(0, dot);
-    if (rel.empty()) {
-        const auto slash = path.find_last_of('/');
-        rel = path.substr(slash == std::string::npos ? 0 : slash + 1);
-        if (auto dot = rel.find_last_of('.'); dot != std::string::npos) rel = rel.substr(0, dot);
+    if (auto p = rel.find(shapenet); p != std::string::npos) {
+        rel = rel.substr(0, p);
+    } else {
+        const auto slash = rel.find_last_of('/');
+        const auto dot = rel.find_last_of('.');
+        if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) rel = rel.substr(0, dot);
+        if (slash != std::string::npos) {  // <dir>/<dir>.ext -> <dir>
+            const auto prev = rel.find_last_of('/', slash - 1);
+            const std::string dir = rel.substr(prev == std::string::npos ? 0 : prev + 1, slash - (prev == std::string::npos ? 0 : prev + 1));
+            if (dir == rel.substr(slash + 1)) rel = rel.substr(0, slash);
+        }
     }
     std::string id;
     for (char c : rel) {
@@ -227,7 +233,7 @@ std::string mesh_id(const std::string& root, const std::string& path) {
         else if (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') id += c;
         else id += '_';
     }
-    return id;
+    return id.empty() ? "mesh" : id;
 }
 
 bool make_dirs(const std::string& path) {

@@ -1,0 +1,88 @@
+"""The 17 TORCS cars of Debian's ``torcs-data`` package: fetch, extract, list.
+
+``torcs-data`` ships textured race and road cars as AC3D ``.acc`` meshes with SGI ``.rgb``
+textures under ``/usr/share/games/torcs/cars/`` (GPL-2+ / Free Art License). The package is
+fetched with ``apt-get download`` and unpacked with ``dpkg -x``; nothing is installed.
+"""
+from __future__ import annotations
+
+import glob
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+__all__ = ["extract_torcs", "torcs_car_files", "CARS_IN_PACKAGE"]
+
+CARS_IN_PACKAGE = "usr/share/games/torcs/cars"
+INSTALLED = Path("/") / CARS_IN_PACKAGE
+
+
+def torcs_car_files(directory: str | os.PathLike, include_lods: bool = False) -> list[Path]:
+    """The main ``.acc`` mesh of every car folder under ``directory`` (sorted by name).
+
+    With ``include_lods`` the lower levels of detail (``NAME-lodN.acc``) are listed too.
+    """
+    root = Path(directory)
+    files = []
+    for car in sorted(p for p in root.iterdir() if p.is_dir()):
+        main = car / f"{car.name}.acc"
+        if main.is_file():
+            files.append(main)
+        if include_lods:
+            files.extend(sorted(car.glob(f"{car.name}-lod*.acc")))
+    return files
+
+
+def _copy_cars(src: Path, dest: Path) -> list[Path]:
+    dest.mkdir(parents=True, exist_ok=True)
+    for car in sorted(p for p in src.iterdir() if p.is_dir()):
+        target = dest / car.name
+        if target.exists():
+            shutil.rmtree(target)
+        shutil.copytree(car, target)
+    return torcs_car_files(dest)
+
+
+def extract_torcs(dest: str | os.PathLike, deb: str | os.PathLike | None = None,
+                  verbose: bool = True) -> list[Path]:
+    """Put the TORCS cars into ``dest/<car>/`` and return their main mesh files.
+
+    Sources, in order: ``deb`` if given (a downloaded ``torcs-data_*.deb``); the installed
+    package (``/usr/share/games/torcs/cars``); else ``apt-get download torcs-data`` into a
+    temporary folder (needs Debian's package lists: ``apt-get update``).
+
+    Raises
+    ------
+    RuntimeError
+        When no source works, with the command's error output.
+    """
+    dest = Path(dest)
+    if deb is None and INSTALLED.is_dir():
+        return _copy_cars(INSTALLED, dest)
+    with tempfile.TemporaryDirectory(prefix="orbitnet-torcs-") as tmp:
+        if deb is None:
+            if shutil.which("apt-get") is None:
+                raise RuntimeError("apt-get is not available: download torcs-data_*.deb elsewhere and pass --deb")
+            if verbose:
+                print("downloading torcs-data with apt-get (about 330 MB) ...", flush=True)
+            run = subprocess.run(["apt-get", "download", "torcs-data"], cwd=tmp, capture_output=True, text=True)
+            debs = glob.glob(os.path.join(tmp, "torcs-data_*.deb"))
+            if run.returncode != 0 or not debs:
+                raise RuntimeError("apt-get download torcs-data failed (run 'apt-get update' first?):\n"
+                                   + (run.stderr or run.stdout).strip())
+            deb = debs[0]
+        deb = Path(deb)
+        if not deb.is_file():
+            raise RuntimeError(f"{deb}: no such file")
+        if shutil.which("dpkg") is None:
+            raise RuntimeError("dpkg is needed to unpack the .deb")
+        unpacked = Path(tmp) / "x"
+        run = subprocess.run(["dpkg", "-x", str(deb), str(unpacked)], capture_output=True, text=True)
+        if run.returncode != 0:
+            raise RuntimeError(f"dpkg -x {deb} failed:\n{run.stderr.strip()}")
+        cars = unpacked / CARS_IN_PACKAGE
+        if not cars.is_dir():
+            raise RuntimeError(f"{deb} has no {CARS_IN_PACKAGE}: is it torcs-data?")
+        return _copy_cars(cars, dest)

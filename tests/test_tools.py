@@ -1,0 +1,149 @@
+"""The command-line tools: render_orbits (C++) and orbitnet (Python)."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orbitnet import meshes
+from orbitnet.render import Renderer
+from orbitnet.static_data import StaticOrbitIndex
+
+BIN = Path(sys.executable).parent
+
+
+def run(*args, **kw):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300, **kw)
+
+
+@pytest.fixture(scope="module")
+def mesh_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("meshes")
+    meshes.procedural_car(1).save_ply(d / "car_a.ply")
+    (d / "sub").mkdir()
+    meshes.procedural_car(2).save_ply(d / "sub" / "car_b.ply")
+    (d / "notes.txt").write_text("not a mesh")
+    return d
+
+
+def test_render_orbits_help():
+    res = run(BIN / "render_orbits", "--help")
+    assert res.returncode == 0
+    assert "usage: render_orbits" in res.stdout and "--elevations" in res.stdout and "labels.csv" in res.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--size", "0", "-o", "x", "m.obj"], r"--size must be within \[1, 4096\], got 0"),
+    (["--azimuths", "0", "-o", "x", "m.obj"], r"--azimuths must be at least 1, got 0"),
+    (["--elevations", "-10:120:10", "-o", "x", "m.obj"], r"elevations must be within \[-90, 90\]"),
+    (["--elevations", "a:b", "-o", "x", "m.obj"], r"--elevations needs a number, got 'a'"),
+    (["--bogus", "-o", "x", "m.obj"], r"unknown option --bogus"),
+    (["m.obj"], r"-o OUT is required"),
+    (["--backend", "vulkan", "-o", "x", "m.obj"], r"backend must be one of"),
+])
+def test_render_orbits_bad_arguments(args, message, tmp_path):
+    import re
+
+    res = run(BIN / "render_orbits", *args, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    assert re.search(message, res.stderr), res.stderr
+
+
+def test_render_orbits_writes_a_static_dataset_and_skips_bad_meshes(mesh_dir, tmp_path):
+    bad = tmp_path / "broken.obj"
+    bad.write_text("f 1 2 3\n")
+    out = tmp_path / "ds"
+    res = run(BIN / "render_orbits", "--size", "32", "--azimuths", "6", "--elevations", "0:20:10",
+              "-o", out, mesh_dir, bad)
+    assert res.returncode == 1  # one mesh failed
+    assert "broken.obj" in res.stderr and "1 of 3 meshes failed" in res.stderr
+    assert "GL_RENDERER" in res.stderr  # the backend in use is reported
+    meta = json.loads((out / "dataset.json").read_text())
+    assert meta["images"] == 2 * 3 * 6 and meta["failed"] == 1 and meta["size"] == 32
+    index = StaticOrbitIndex(out)
+    assert index.meshes == ["car_a", "sub__car_b"]
+    assert index.elevations == [0.0, 10.0, 20.0] and index.azimuths == [0, 60, 120, 180, 240, 300]
+    orbit = index.load_orbit("car_a", 10.0)
+    assert orbit.shape == (6, 32, 32, 4) and orbit.dtype == np.uint8
+    # The PNGs hold what the Python renderer gives for the same views (same library, same backend).
+    r = Renderer(size=32)
+    want = r.render_orbits([r.load(mesh_dir / "car_a.ply")], azimuths=6, elevations=[10])[0, 0]
+    assert np.array_equal(orbit[..., 3], want[..., 3])
+    opaque = want[..., 3] == 255
+    assert np.array_equal(orbit[opaque], want[opaque])
+    assert np.abs(orbit.astype(int) - want).max() <= 1  # PNG stores straight alpha: round trip
+
+
+def test_static_index_errors(tmp_path):
+    with pytest.raises(ValueError, match=r"dataset\.json: missing"):
+        StaticOrbitIndex(tmp_path)
+    (tmp_path / "dataset.json").write_text('{"size": 32}')
+    (tmp_path / "labels.csv").write_text("image,mesh,elevation,azimuth\nimages/a.png,a,zero,0\n")
+    with pytest.raises(ValueError, match=r"labels\.csv:2: bad row"):
+        StaticOrbitIndex(tmp_path)
+
+
+def test_render_orbits_torcs_folder_skips_lods(torcs_dir, tmp_path):
+    res = run(BIN / "render_orbits", "--size", "16", "--azimuths", "2", "--elevations", "20", "-q",
+              "-o", tmp_path / "t", torcs_dir)
+    assert res.returncode == 0, res.stderr
+    index = StaticOrbitIndex(tmp_path / "t")
+    assert len(index.meshes) == 4 and not any("lod" in m for m in index.meshes)
+
+
+def test_orbitnet_demo_writes_contact_sheets(tmp_path):
+    res = run(BIN / "orbitnet", "demo", "-o", tmp_path / "demo", "--cars", "2")
+    assert res.returncode == 0, res.stderr
+    assert "views/s" in res.stdout and "GL_RENDERER" in res.stdout
+    from skimage.io import imread
+
+    sheet = imread(tmp_path / "demo" / "contact_sheet.png")
+    assert sheet.ndim == 3 and sheet.shape[0] > 300 and sheet.shape[1] > 800
+    assert (tmp_path / "demo" / "elevations.png").is_file()
+
+
+def test_orbitnet_render_and_info(mesh_dir, tmp_path):
+    out = tmp_path / "sheet.png"
+    res = run(BIN / "orbitnet", "render", mesh_dir, "--builtin", "cube,car", "-o", out, "--azimuths", "4")
+    assert res.returncode == 0, res.stderr
+    assert out.is_file() and "4 meshes x 4 views" in res.stdout
+    res = run(BIN / "orbitnet", "info")
+    assert res.returncode == 0 and "gl_renderer" in res.stdout and "EGL devices" in res.stdout
+
+
+def test_orbitnet_errors_are_clear(tmp_path):
+    res = run(BIN / "orbitnet", "render", "--builtin", "spaceship", "-o", tmp_path / "x.png")
+    assert res.returncode == 2 and "unknown" in res.stderr.lower() and "spaceship" in res.stderr
+    res = run(BIN / "orbitnet", "render", tmp_path / "missing.obj", "-o", tmp_path / "x.png")
+    assert res.returncode == 1 and "missing.obj: no such file" in res.stderr
+    res = run(BIN / "orbitnet")
+    assert res.returncode == 2 and "demo" in res.stdout
+
+
+def test_orbitnet_data_torcs_from_a_deb(tmp_path):
+    # A tiny .deb laid out like torcs-data, built with dpkg-deb: the real unpacking path runs.
+    if shutil.which("dpkg-deb") is None:
+        pytest.skip("dpkg-deb is not available")
+    pkg = tmp_path / "pkg"
+    car = pkg / "usr/share/games/torcs/cars/toy"
+    car.mkdir(parents=True)
+    (pkg / "DEBIAN").mkdir()
+    (pkg / "DEBIAN" / "control").write_text(
+        "Package: torcs-data\nVersion: 0.0-1\nArchitecture: all\nMaintainer: test <t@example.org>\nDescription: toy\n")
+    meshes.cube().save_ply(car / "toy.ply")
+    (car / "toy.acc").write_text("AC3Db\n")
+    (car / "toy-lod1.acc").write_text("AC3Db\n")
+    res = run("dpkg-deb", "--build", pkg, tmp_path / "torcs-data_0.0-1_all.deb")
+    assert res.returncode == 0, res.stderr
+    dest = tmp_path / "cars"
+    res = run(BIN / "orbitnet", "data", "torcs", dest, "--deb", tmp_path / "torcs-data_0.0-1_all.deb")
+    assert res.returncode == 0, res.stderr
+    assert "1 TORCS cars" in res.stdout and (dest / "toy" / "toy.acc").is_file()
+    res = run(BIN / "orbitnet", "data", "torcs", dest, "--deb", tmp_path / "nope.deb")
+    assert res.returncode == 1 and "nope.deb: no such file" in res.stderr
