@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
         return 4;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "%s\n", e.what());
-        return 3;
+        // assimp catches its own allocation failures and reports them as a message.
+        return std::strstr(e.what(), "bad_alloc") ? 4 : 3;
     }
 }
