@@ -296,7 +296,8 @@ int main(int argc, char** argv) {
                 if (files.empty()) std::fprintf(stderr, "render_orbits: warning: no mesh files under %s\n", root.c_str());
                 for (auto& f : files) items.push_back({f, mesh_id(root, f)});
             } else {
-                items.push_back({root, mesh_id("", root)});
+                const auto slash = root.find_last_of('/');  // a file given directly: its name
+                items.push_back({root, mesh_id(slash == std::string::npos ? "" : root.substr(0, slash), root)});
             }
         }
         if (!make_dirs(o.out + "/images")) {

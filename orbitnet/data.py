@@ -1,0 +1,593 @@
+"""Training data: pairs of views with their target orbits, rendered on demand or read from disk.
+
+:class:`LiveOrbitData` renders every batch when it is needed (the point of this project): a mesh,
+an elevation from the set, two *continuous* start azimuths for the pair, each input's target
+orbit views from its own azimuth, lighting and colour jitter, and the **inputs only**
+alpha-blended onto random crops of real photographs (paper section 3.4). :class:`StaticOrbitData`
+reads the same kind of batches from a ``render_orbits`` folder (the static baseline), and
+:class:`RealPairData` reads labelled photographs for stage 2, which feed only the latent
+constraints.
+
+Every source is an ``IterableDataset`` of whole :class:`~orbitnet.batch.OrbitBatch` objects
+(rendering is batched), used with ``DataLoader(source, batch_size=None, num_workers=W)``.
+Batch ``g`` of the stream is drawn from a random generator seeded by ``(seed, rank, g)`` only, so
+the stream is reproducible whatever the number of workers, and ``skip_to(g)`` resumes it exactly.
+Each DataLoader worker creates its own renderer lazily, after the fork.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import warnings
+from collections import OrderedDict
+from pathlib import Path
+from typing import Iterator, Sequence
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch.utils.data import IterableDataset, get_worker_info
+
+from .batch import OrbitBatch
+
+__all__ = ["PAPER_ELEVATIONS", "BackgroundPool", "find_meshes", "LiveOrbitData", "StaticOrbitData",
+           "RealPairData", "composite_batch"]
+
+#: The paper's elevations: -10, 0, ..., 50 degrees.
+PAPER_ELEVATIONS = tuple(float(e) for e in range(-10, 51, 10))
+
+#: Photographs bundled with scikit-image used as default backgrounds (synthetic and medical
+#: images of the same folder are left out).
+SKIMAGE_PHOTOS = ("astronaut.png", "brick.png", "camera.png", "chelsea.png", "coffee.png", "coins.png",
+                  "grass.png", "gravel.png", "hubble_deep_field.jpg", "moon.png", "motorcycle_left.png",
+                  "motorcycle_right.png", "rocket.jpg")
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".webp"}
+MESH_SUFFIXES = {".obj", ".gltf", ".glb", ".ac", ".acc", ".ac3d", ".ply", ".fbx", ".dae", ".3ds", ".stl",
+                 ".off", ".blend", ".x", ".lwo", ".ms3d", ".b3d", ".3mf"}
+
+
+def _batch_rng(seed: int, rank: int, index: int) -> np.random.Generator:
+    return np.random.default_rng([int(seed), int(rank), int(index)])
+
+
+# -- backgrounds -------------------------------------------------------------------------------
+
+class BackgroundPool:
+    """Real photographs to crop backgrounds from.
+
+    Parameters
+    ----------
+    directory : str or PathLike, optional
+        Any folder of images, searched recursively (SUN2012's layout works as it is). Default:
+        the photographs bundled with scikit-image.
+    cache : int
+        Decoded images kept in memory (the folder may hold many thousands).
+
+    Raises
+    ------
+    ValueError
+        When the folder does not exist or holds no readable image.
+    """
+
+    def __init__(self, directory: str | os.PathLike | None = None, cache: int = 256):
+        if directory is None:
+            import skimage
+
+            root = Path(skimage.__file__).parent / "data"
+            self.paths = [root / name for name in SKIMAGE_PHOTOS if (root / name).is_file()]
+            self.source = "scikit-image photographs"
+        else:
+            root = Path(directory)
+            if not root.is_dir():
+                raise ValueError(f"backgrounds: {root} is not a directory")
+            self.paths = sorted(p for p in root.rglob("*") if p.suffix.lower() in IMAGE_SUFFIXES)
+            self.source = str(root)
+        if not self.paths:
+            raise ValueError(f"backgrounds: no images found in {self.source}")
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._cache_size = cache
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def image(self, i: int) -> np.ndarray:
+        """Photograph ``i`` as uint8 (H, W, 3)."""
+        if i in self._cache:
+            self._cache.move_to_end(i)
+            return self._cache[i]
+        from skimage.io import imread
+
+        try:
+            img = np.asarray(imread(self.paths[i]))
+        except Exception as e:  # unreadable file in a user folder: say which one
+            raise ValueError(f"backgrounds: cannot read {self.paths[i]}: {e}") from None
+        if img.ndim == 2:
+            img = np.repeat(img[..., None], 3, axis=2)
+        img = img[..., :3]
+        if img.dtype != np.uint8:
+            img = (np.clip(img.astype(np.float64) / max(1e-12, float(img.max())), 0, 1) * 255).astype(np.uint8)
+        self._cache[i] = img
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return img
+
+    def crops(self, n: int, size: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` random crops (random photo, scale, position, mirror) resized to size x size.
+
+        Returns
+        -------
+        ndarray, float32, (n, size, size, 3) in [0, 255]
+        """
+        out = np.empty((n, size, size, 3), np.float32)
+        for j in range(n):
+            img = self.image(int(rng.integers(len(self.paths))))
+            h, w = img.shape[:2]
+            side = min(h, w)
+            c = int(rng.integers(max(8, min(side, size) // 2), side + 1))
+            y, x = int(rng.integers(h - c + 1)), int(rng.integers(w - c + 1))
+            crop = torch.from_numpy(np.ascontiguousarray(img[y:y + c, x:x + c])).permute(2, 0, 1)[None].float()
+            crop = F.interpolate(crop, size=(size, size), mode="area" if c >= size else "bilinear",
+                                 **({} if c >= size else {"align_corners": False}))
+            crop = crop[0].permute(1, 2, 0).numpy()
+            out[j] = crop[:, ::-1] if rng.random() < 0.5 else crop
+        return out
+
+
+def composite_batch(rgba: np.ndarray, background: np.ndarray | float,
+                    gains: np.ndarray | None = None) -> torch.Tensor:
+    """Premultiplied RGBA renders over backgrounds, as float CHW tensors in [0, 1].
+
+    Parameters
+    ----------
+    rgba : ndarray, uint8, (N, ..., H, W, 4)
+    background : ndarray float (N, H, W, 3) in [0, 255], or a scalar
+    gains : ndarray float (N, ..., 3), optional
+        Per-object RGB gains (colour jitter), applied before compositing; colour stays
+        premultiplied (never above coverage).
+
+    Returns
+    -------
+    Tensor, float32, (N, ..., 3, H, W)
+    """
+    t = torch.from_numpy(rgba).float()
+    rgb, alpha = t[..., :3], t[..., 3:]
+    if gains is not None:
+        g = torch.from_numpy(np.ascontiguousarray(gains, dtype=np.float32))
+        rgb = torch.minimum(rgb * g.reshape(g.shape[:-1] + (1,) * 2 + (3,)), alpha)
+    if isinstance(background, np.ndarray):
+        bg = torch.from_numpy(background)
+        bg = bg.reshape(bg.shape[:1] + (1,) * (rgb.dim() - 4) + bg.shape[1:])
+        rgb = rgb + (1.0 - alpha / 255.0) * bg
+    elif background:
+        rgb = rgb + (1.0 - alpha / 255.0) * float(background)
+    return (rgb / 255.0).clamp_(0.0, 1.0).movedim(-1, -3).contiguous()
+
+
+# -- meshes ------------------------------------------------------------------------------------
+
+def find_meshes(directory: str | os.PathLike, include_lods: bool = False) -> list[Path]:
+    """Mesh files under ``directory``, recursively, sorted.
+
+    ShapeNetCore trees give one ``<synset>/<id>/models/model_normalized.obj`` per model (other
+    files of a model folder are ignored); TORCS car folders give ``<car>/<car>.acc`` without the
+    lower levels of detail; anything else assimp reads is taken as it is.
+
+    Raises
+    ------
+    ValueError
+        When ``directory`` is not a folder or holds no mesh file.
+    """
+    root = Path(directory)
+    if not root.is_dir():
+        raise ValueError(f"meshes: {root} is not a directory")
+    shapenet = sorted(root.rglob("models/model_normalized.obj"))
+    if shapenet:
+        return shapenet
+    files = []
+    for p in sorted(root.rglob("*")):
+        if not p.is_file() or p.suffix.lower() not in MESH_SUFFIXES:
+            continue
+        if not include_lods and p.suffix.lower() in (".acc", ".ac") and "-lod" in p.stem:
+            continue
+        files.append(p)
+    if not files:
+        raise ValueError(f"meshes: no mesh files found under {root}")
+    return files
+
+
+class _MeshCache:
+    """The meshes of one process's renderer, loaded on first use and evicted least recently used."""
+
+    def __init__(self, renderer, sources: list, capacity: int, up: str, forward: str):
+        self.renderer, self.sources, self.capacity = renderer, sources, capacity
+        self.up, self.forward = up, forward
+        self.resident: OrderedDict[int, object] = OrderedDict()
+        self.failed: set[int] = set()
+
+    def get(self, i: int):
+        from .render import RenderError
+
+        if i in self.resident:
+            self.resident.move_to_end(i)
+            return self.resident[i]
+        src = self.sources[i]
+        try:
+            if isinstance(src, Path):
+                ref = self.renderer.load(src, up=self.up, forward=self.forward)
+            else:
+                ref = self.renderer.add(src)
+        except RenderError as e:
+            self.failed.add(i)
+            warnings.warn(f"skipping mesh {src}: {e}", RuntimeWarning, stacklevel=2)
+            if len(self.failed) == len(self.sources):
+                raise RenderError("every mesh failed to load; see the warnings above") from None
+            return None
+        self.resident[i] = ref
+        while len(self.resident) > self.capacity:
+            _, old = self.resident.popitem(last=False)
+            self.renderer.unload(old)
+        return ref
+
+
+# -- sources -----------------------------------------------------------------------------------
+
+class _PairStream(IterableDataset):
+    """Shared machinery: reproducible batch indices split over ranks and DataLoader workers."""
+
+    def __init__(self, batch_size: int, K: int, steps_per_batch: int | None, seed: int,
+                 rank: int, world_size: int):
+        for name, v in (("batch_size", batch_size), ("K", K), ("world_size", world_size)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if steps_per_batch is not None and not (1 <= steps_per_batch <= K):
+            raise ValueError(f"steps_per_batch must be within [1, K={K}] or None (all views), got {steps_per_batch}")
+        if not 0 <= rank < world_size:
+            raise ValueError(f"rank must be within [0, world_size={world_size}), got {rank}")
+        self.batch_size, self.K, self.steps_per_batch = int(batch_size), int(K), steps_per_batch
+        self.seed, self.rank, self.world_size = int(seed), int(rank), int(world_size)
+        self.start_batch = 0
+
+    def skip_to(self, batch_index: int) -> None:
+        """Make the stream start at batch ``batch_index`` (to resume a run exactly)."""
+        if batch_index < 0:
+            raise ValueError(f"batch_index must be >= 0, got {batch_index}")
+        self.start_batch = int(batch_index)
+
+    def state_dict(self) -> dict:
+        return {"seed": self.seed, "rank": self.rank, "start_batch": self.start_batch}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.seed = int(state["seed"])
+        self.skip_to(int(state["start_batch"]))
+
+    def _steps(self, rng: np.random.Generator) -> np.ndarray:
+        if self.steps_per_batch is None or self.steps_per_batch == self.K:
+            return np.arange(self.K)
+        return np.sort(rng.choice(self.K, size=self.steps_per_batch, replace=False))
+
+    def __iter__(self) -> Iterator[OrbitBatch]:
+        info = get_worker_info()
+        worker, workers = (0, 1) if info is None else (info.id, info.num_workers)
+        g = self.start_batch + worker
+        while True:
+            yield self.make_batch(g)
+            g += workers
+
+    def make_batch(self, index: int) -> OrbitBatch:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class LiveOrbitData(_PairStream):
+    """Pairs rendered on demand from meshes (procedural cars by default).
+
+    Parameters
+    ----------
+    batch_size : int
+        Pairs per batch (B).
+    K : int
+        Orbit length (36: 10-degree steps).
+    steps_per_batch : int or None
+        Orbit views rendered as targets per batch, a uniform random subset of ``range(K)``
+        shared by the batch (None: all K). Render only the views a step decodes.
+    size : int
+        Image size (64).
+    meshes : None, str, PathLike or sequence
+        None: ``procedural`` built-in cars. A folder: every mesh under it (:func:`find_meshes`).
+        A sequence of paths or :class:`orbitnet.meshes.Mesh` objects.
+    procedural : int
+        Number of distinct procedural cars when ``meshes`` is None.
+    elevations : sequence of float
+        The elevation set, degrees (the paper's -10..50 by default); one is drawn per pair.
+    continuous : bool
+        Draw the pair's start azimuths from [0, 360) (True) or from the K-grid (False, what a
+        static dataset can give).
+    backgrounds : None, str or PathLike
+        Folder of photographs for the inputs (default: scikit-image's); ``background_prob`` is
+        the chance an input gets one (else black).
+    lighting_jitter, color_jitter : float
+        Per-object lighting variation in [0, 1] (see :class:`orbitnet.render.Lighting`), and
+        per-object RGB gain spread (gains drawn from 1 +- color_jitter), shared by an input and
+        its targets.
+    seed, rank, world_size : int
+        The stream is a function of these only.
+    backend, device, supersample :
+        Passed to each process's :class:`orbitnet.render.Renderer`. ``device`` None picks the
+        EGL device of ``LOCAL_RANK`` on a multi-GPU run.
+    cache : int
+        Meshes kept resident per renderer.
+    up, forward : str
+        Axes of the mesh files (see :meth:`orbitnet.render.Renderer.load`).
+    """
+
+    def __init__(self, batch_size: int = 16, K: int = 36, steps_per_batch: int | None = 8, size: int = 64,
+                 meshes=None, procedural: int = 256, elevations: Sequence[float] = PAPER_ELEVATIONS,
+                 continuous: bool = True, backgrounds: str | os.PathLike | None = None,
+                 background_prob: float = 1.0, lighting_jitter: float = 0.5, color_jitter: float = 0.15,
+                 seed: int = 0, rank: int = 0, world_size: int = 1, backend: str = "auto",
+                 device: int | None = None, supersample: int = 2, cache: int = 512,
+                 up: str = "auto", forward: str = "auto"):
+        super().__init__(batch_size, K, steps_per_batch, seed, rank, world_size)
+        if not isinstance(size, (int, np.integer)) or size < 8:
+            raise ValueError(f"size must be an integer >= 8, got {size!r}")
+        self.elevations = np.asarray(list(elevations), dtype=np.float64)
+        if self.elevations.ndim != 1 or self.elevations.size == 0 or np.any(np.abs(self.elevations) > 90):
+            raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, got {list(elevations)}")
+        for name, v in (("background_prob", background_prob), ("lighting_jitter", lighting_jitter)):
+            if not 0.0 <= v <= 1.0:
+                raise ValueError(f"{name} must be within [0, 1], got {v}")
+        if not 0.0 <= color_jitter < 1.0:
+            raise ValueError(f"color_jitter must be within [0, 1), got {color_jitter}")
+        if meshes is None:
+            if procedural < 1:
+                raise ValueError(f"procedural must be at least 1, got {procedural}")
+            self.sources = [("procedural", i) for i in range(int(procedural))]
+            self.mesh_names = [f"procedural car {i}" for i in range(int(procedural))]
+        else:
+            if isinstance(meshes, (str, os.PathLike)):
+                meshes = find_meshes(meshes)
+            self.sources = [Path(m) if isinstance(m, (str, os.PathLike)) else m for m in meshes]
+            if not self.sources:
+                raise ValueError("meshes: the list is empty")
+            for s in self.sources:
+                if isinstance(s, Path) and not s.is_file():
+                    raise ValueError(f"meshes: {s}: no such file")
+            self.mesh_names = [str(s) if isinstance(s, Path) else getattr(s, "name", "mesh") for s in self.sources]
+        self.size, self.continuous = int(size), bool(continuous)
+        self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
+        self.background_prob = float(background_prob)
+        self.lighting_jitter, self.color_jitter = float(lighting_jitter), float(color_jitter)
+        self.backend, self.device, self.supersample = backend, device, supersample
+        self.cache_size, self.up, self.forward = int(cache), up, forward
+        self._renderer = None
+        self._pid = None
+
+    def _procedural_seed(self, i: int) -> int:
+        return int(np.random.SeedSequence([self.seed, 7919, i]).generate_state(1)[0])
+
+    def _ensure_renderer(self):
+        from . import meshes as builtin
+        from .render import Renderer
+
+        if self._renderer is None or self._pid != os.getpid():
+            device = self.device
+            if device is None and self.world_size > 1 and torch.cuda.is_available():
+                device = int(os.environ.get("LOCAL_RANK", self.rank))
+            self._renderer = Renderer(size=self.size, backend=self.backend, device=device,
+                                      supersample=self.supersample)
+            self._pid = os.getpid()
+            sources = [builtin.procedural_car(self._procedural_seed(s[1])) if isinstance(s, tuple) else s
+                       for s in self.sources]
+            self._cache = _MeshCache(self._renderer, sources, self.cache_size, self.up, self.forward)
+        return self._renderer
+
+    def renderer_info(self) -> dict:
+        """The backend and GL strings of this process's renderer."""
+        return self._ensure_renderer().info()
+
+    def make_batch(self, index: int) -> OrbitBatch:
+        """Batch ``index`` of the stream (deterministic)."""
+        renderer = self._ensure_renderer()
+        rng = _batch_rng(self.seed, self.rank, index)
+        B, K = self.batch_size, self.K
+        steps = self._steps(rng)
+        refs = []
+        while len(refs) < B:  # meshes that fail to load are skipped (with a warning)
+            ref = self._cache.get(int(rng.integers(len(self.sources))))
+            if ref is not None:
+                refs.append(ref)
+        elevation = rng.choice(self.elevations, size=B)
+        if self.continuous:
+            theta = rng.uniform(0.0, 360.0, size=(2, B))
+        else:
+            theta = rng.integers(K, size=(2, B)) * (360.0 / K)
+        offsets = np.concatenate([[0.0], steps * (360.0 / K)])
+        # Objects 0..B-1 are the first inputs, B..2B-1 the second: one call renders everything.
+        views = renderer.render_orbits(refs + refs, azimuths=offsets,
+                                       elevations=np.concatenate([elevation, elevation])[:, None],
+                                       start_azimuths=np.concatenate([theta[0], theta[1]]),
+                                       lighting={"jitter": self.lighting_jitter},
+                                       seed=int(rng.integers(2**31)))[:, 0]  # (2B, 1+S, H, W, 4)
+        gains = None
+        if self.color_jitter > 0:
+            g = rng.uniform(1 - self.color_jitter, 1 + self.color_jitter, size=(B, 3)).astype(np.float32)
+            gains = np.concatenate([g, g])  # (2B, 3): an object keeps its colour across the pair
+        bg = 0.0
+        if self.backgrounds is not None:
+            bg = self.backgrounds.crops(2 * B, self.size, rng)
+            bg *= (rng.random(2 * B) < self.background_prob)[:, None, None, None]
+        x = composite_batch(views[:, 0], bg, gains)  # (2B, 3, H, W): inputs only on backgrounds
+        targets = composite_batch(views[:, 1:], 0.0, None if gains is None else gains[:, None])  # on black
+        theta1, theta2 = theta[0] % 360.0, theta[1] % 360.0
+        return OrbitBatch(
+            x1=x[:B], x2=x[B:], target1=targets[:B], target2=targets[B:],
+            steps=torch.from_numpy(steps.astype(np.int64)),
+            theta1=torch.from_numpy(theta1.astype(np.float32)),
+            theta2=torch.from_numpy(theta2.astype(np.float32)),
+            elevation=torch.from_numpy(elevation.astype(np.float32)),
+            pose_diff=torch.from_numpy((((theta2 - theta1) % 360.0) / (360.0 / K)).astype(np.float32)),
+            has_target=torch.ones(B, dtype=torch.bool))
+
+
+class StaticOrbitData(_PairStream):
+    """Pairs read from a ``render_orbits`` folder: the static baseline of live rendering.
+
+    Azimuths come from the dataset's grid only (K views per orbit); inputs are composited onto
+    background crops as in :class:`LiveOrbitData`, targets are the stored views.
+
+    Raises
+    ------
+    ValueError
+        When the folder is not a render_orbits output or its orbits do not have K views.
+    """
+
+    def __init__(self, root: str | os.PathLike, batch_size: int = 16, K: int = 36,
+                 steps_per_batch: int | None = 8, backgrounds: str | os.PathLike | None = None,
+                 background_prob: float = 1.0, seed: int = 0, rank: int = 0, world_size: int = 1,
+                 cache: int = 1024):
+        super().__init__(batch_size, K, steps_per_batch, seed, rank, world_size)
+        from .static_data import StaticOrbitIndex
+
+        self.index = StaticOrbitIndex(root)
+        if len(self.index.azimuths) != K:
+            raise ValueError(f"{root}: orbits have {len(self.index.azimuths)} views, the model needs K = {K} "
+                             f"(render with render_orbits --azimuths {K})")
+        self.size = self.index.size
+        self.pairs = [(m, e) for m in self.index.meshes for e in self.index.elevations]
+        self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
+        self.background_prob = float(background_prob)
+        self._orbits: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._cache = int(cache)
+
+    def _orbit(self, key) -> np.ndarray:
+        if key in self._orbits:
+            self._orbits.move_to_end(key)
+            return self._orbits[key]
+        orbit = self.index.load_orbit(*key)
+        self._orbits[key] = orbit
+        if len(self._orbits) > self._cache:
+            self._orbits.popitem(last=False)
+        return orbit
+
+    def make_batch(self, index: int) -> OrbitBatch:
+        rng = _batch_rng(self.seed, self.rank, index)
+        B, K = self.batch_size, self.K
+        steps = self._steps(rng)
+        keys = [self.pairs[int(i)] for i in rng.integers(len(self.pairs), size=B)]
+        k = rng.integers(K, size=(2, B))
+        first, second, t1, t2 = [], [], [], []
+        for b, key in enumerate(keys):
+            orbit = self._orbit(key)  # (K, H, W, 4)
+            first.append(orbit[(k[0, b] + np.concatenate([[0], steps])) % K])
+            second.append(orbit[(k[1, b] + np.concatenate([[0], steps])) % K])
+        views = np.stack(first + second)  # (2B, 1+S, H, W, 4)
+        bg = 0.0
+        if self.backgrounds is not None:
+            bg = self.backgrounds.crops(2 * B, self.size, rng)
+            bg *= (rng.random(2 * B) < self.background_prob)[:, None, None, None]
+        x = composite_batch(views[:, 0], bg)
+        targets = composite_batch(views[:, 1:], 0.0)
+        theta = k * (360.0 / K)
+        elevation = np.array([key[1] for key in keys])
+        return OrbitBatch(
+            x1=x[:B], x2=x[B:], target1=targets[:B], target2=targets[B:],
+            steps=torch.from_numpy(steps.astype(np.int64)),
+            theta1=torch.from_numpy(theta[0].astype(np.float32)),
+            theta2=torch.from_numpy(theta[1].astype(np.float32)),
+            elevation=torch.from_numpy(elevation.astype(np.float32)),
+            pose_diff=torch.from_numpy((((k[1] - k[0]) % K)).astype(np.float32)),
+            has_target=torch.ones(B, dtype=torch.bool))
+
+
+def load_real_image(path: str | os.PathLike, size: int) -> torch.Tensor:
+    """A photograph resized so its longest side is ``size`` and zero-padded square (paper 3.4).
+
+    Returns
+    -------
+    Tensor, float32, (3, size, size) in [0, 1]
+    """
+    from skimage.io import imread
+
+    try:
+        img = np.asarray(imread(path))
+    except Exception as e:
+        raise ValueError(f"{path}: cannot read image: {e}") from None
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    t = torch.from_numpy(np.ascontiguousarray(img[..., :3])).permute(2, 0, 1)[None].float() / 255.0
+    h, w = t.shape[-2:]
+    scale = size / max(h, w)
+    nh, nw = max(1, round(h * scale)), max(1, round(w * scale))
+    t = F.interpolate(t, size=(nh, nw), mode="area" if scale < 1 else "bilinear",
+                      **({} if scale < 1 else {"align_corners": False}))[0]
+    out = torch.zeros(3, size, size)
+    y, x = (size - nh) // 2, (size - nw) // 2
+    out[:, y:y + nh, x:x + nw] = t.clamp(0, 1)
+    return out
+
+
+class RealPairData(_PairStream):
+    """Labelled photographs for stage 2: pairs of the same object, latent constraints only.
+
+    The folder holds ``labels.csv`` with columns ``image,object,azimuth`` (degrees; optional
+    ``elevation``) and the images (crops of one car each, e.g. detection boxes). Pairs are two
+    photos of the same object; batches have no targets (``has_target`` False).
+
+    Raises
+    ------
+    ValueError
+        When labels.csv is missing or malformed, or no object has two photos.
+    """
+
+    def __init__(self, root: str | os.PathLike, batch_size: int = 16, K: int = 36, size: int = 64,
+                 seed: int = 0, rank: int = 0, world_size: int = 1):
+        super().__init__(batch_size, K, None, seed, rank, world_size)
+        self.root, self.size = Path(root), int(size)
+        labels = self.root / "labels.csv"
+        if not labels.is_file():
+            raise ValueError(f"real images: {labels} is missing (columns image,object,azimuth)")
+        self.objects: dict[str, list[tuple[Path, float, float]]] = {}
+        with labels.open(newline="") as f:
+            reader = csv.DictReader(f)
+            missing = {"image", "object", "azimuth"} - set(reader.fieldnames or [])
+            if missing:
+                raise ValueError(f"{labels}: missing columns {sorted(missing)}")
+            for line, row in enumerate(reader, start=2):
+                try:
+                    entry = (self.root / row["image"], float(row["azimuth"]) % 360.0, float(row.get("elevation") or 0))
+                except ValueError:
+                    raise ValueError(f"{labels}:{line}: bad row {row}") from None
+                if not entry[0].is_file():
+                    raise ValueError(f"{labels}:{line}: {entry[0]} does not exist")
+                self.objects.setdefault(row["object"], []).append(entry)
+        self.pairable = sorted(o for o, v in self.objects.items() if len(v) >= 2)
+        if not self.pairable:
+            raise ValueError(f"{labels}: no object has two photographs to pair")
+        self._images: dict[Path, torch.Tensor] = {}
+
+    def _image(self, path: Path) -> torch.Tensor:
+        if path not in self._images:
+            self._images[path] = load_real_image(path, self.size)
+        return self._images[path]
+
+    def make_batch(self, index: int) -> OrbitBatch:
+        rng = _batch_rng(self.seed, self.rank, index)
+        B, K = self.batch_size, self.K
+        x1, x2, t1, t2, el = [], [], [], [], []
+        for _ in range(B):
+            views = self.objects[self.pairable[int(rng.integers(len(self.pairable)))]]
+            i, j = rng.choice(len(views), size=2, replace=False)
+            x1.append(self._image(views[i][0]))
+            x2.append(self._image(views[j][0]))
+            t1.append(views[i][1])
+            t2.append(views[j][1])
+            el.append(views[i][2])
+        t1, t2 = np.array(t1), np.array(t2)
+        return OrbitBatch(
+            x1=torch.stack(x1), x2=torch.stack(x2), target1=None, target2=None,
+            steps=torch.zeros(0, dtype=torch.int64),
+            theta1=torch.from_numpy(t1.astype(np.float32)), theta2=torch.from_numpy(t2.astype(np.float32)),
+            elevation=torch.from_numpy(np.array(el, np.float32)),
+            pose_diff=torch.from_numpy((((t2 - t1) % 360.0) / (360.0 / K)).astype(np.float32)),
+            has_target=torch.zeros(B, dtype=torch.bool))

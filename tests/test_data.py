@@ -1,0 +1,202 @@
+"""Training data sources: live rendering, the static baseline, real photographs."""
+from __future__ import annotations
+
+import multiprocessing as mp
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from torch.utils.data import DataLoader
+
+from orbitnet import meshes
+from orbitnet.data import (BackgroundPool, LiveOrbitData, RealPairData, StaticOrbitData, composite_batch,
+                           find_meshes, load_real_image)
+from orbitnet.render import Renderer
+
+SMALL = dict(batch_size=4, K=12, steps_per_batch=3, size=32, procedural=6)
+
+
+@pytest.fixture(scope="module")
+def live():
+    return LiveOrbitData(**SMALL)
+
+
+def test_batch_shapes_and_label_consistency(live):
+    b = live.make_batch(0)
+    assert b.x1.shape == b.x2.shape == (4, 3, 32, 32) and b.x1.dtype == torch.float32
+    assert b.target1.shape == b.target2.shape == (4, 3, 3, 32, 32)
+    assert b.steps.dtype == torch.int64 and b.steps.shape == (3,)
+    assert torch.all(b.steps[1:] > b.steps[:-1]) and 0 <= int(b.steps.min()) and int(b.steps.max()) < 12
+    assert float(b.x1.min()) >= 0 and float(b.x1.max()) <= 1
+    expected = ((b.theta2 - b.theta1) % 360) / 30.0
+    assert torch.allclose(b.pose_diff, expected, atol=1e-4)
+    assert b.has_target.all() and len(b) == 4
+    # Continuous azimuths: not on the 30-degree grid.
+    assert not torch.allclose(b.theta1 / 30, torch.round(b.theta1 / 30))
+
+
+def test_targets_are_the_orbit_of_the_input():
+    # With one mesh, no jitter and no background, x1 and its targets equal a fresh render of the
+    # orbit from theta1 (target s at theta1 + s * 360 / K).
+    r = Renderer(size=32)
+    src = LiveOrbitData(batch_size=2, K=12, steps_per_batch=None, size=32, meshes=[meshes.procedural_car(5)],
+                        background_prob=0.0, lighting_jitter=0.0, color_jitter=0.0)
+    bb = src.make_batch(0)
+    m = r.add(meshes.procedural_car(5))
+    for i in range(2):
+        want = r.render_orbits([m], azimuths=np.arange(12) * 30.0, elevations=[float(bb.elevation[i])],
+                               start_azimuths=[float(bb.theta1[i])])[0, 0]
+        want_t = composite_batch(want, 0.0)
+        assert torch.allclose(bb.x1[i], want_t[0], atol=1 / 255)
+        assert torch.allclose(bb.target1[i], want_t, atol=1 / 255)
+
+
+def test_inputs_have_backgrounds_and_targets_do_not(live):
+    b = live.make_batch(1)
+    corner_x = b.x1[:, :, :3, :3]
+    corner_t = b.target1[:, :, :, :3, :3]
+    assert float(corner_t.abs().max()) == 0.0             # targets on black
+    assert float(corner_x.std()) > 0.01 and float(corner_x.mean()) > 0.02  # inputs on photographs
+
+
+def test_stream_is_reproducible_and_independent_of_workers():
+    a = LiveOrbitData(**SMALL, seed=3)
+    b = LiveOrbitData(**SMALL, seed=3)
+    c = LiveOrbitData(**SMALL, seed=4)
+    ba, bb, bc = a.make_batch(7), b.make_batch(7), c.make_batch(7)
+    assert torch.equal(ba.x1, bb.x1) and torch.equal(ba.target2, bb.target2)
+    assert not torch.equal(ba.theta1, bc.theta1)
+    # A DataLoader with two (forked) workers yields exactly batches 0, 1, 2, ... in order.
+    loader = DataLoader(LiveOrbitData(**SMALL, seed=3), batch_size=None, num_workers=2,
+                        multiprocessing_context=mp.get_context("fork"))
+    got = [batch for _, batch in zip(range(4), loader)]
+    for g, batch in enumerate(got):
+        want = a.make_batch(g)
+        assert torch.equal(batch.theta1, want.theta1)
+        assert torch.allclose(batch.x1, want.x1, atol=2 / 255)   # workers may render with OSMesa
+    # Resuming: skip_to(g) starts the stream at batch g.
+    a.skip_to(2)
+    first = next(iter(a))
+    assert torch.equal(first.theta2, got[2].theta2)
+
+
+def test_ranks_see_different_batches():
+    r0 = LiveOrbitData(**SMALL, seed=1, rank=0, world_size=2).make_batch(0)
+    r1 = LiveOrbitData(**SMALL, seed=1, rank=1, world_size=2).make_batch(0)
+    assert not torch.equal(r0.theta1, r1.theta1)
+
+
+def test_mesh_folder_source(tmp_path):
+    for i in range(2):
+        meshes.procedural_car(i).save_ply(tmp_path / f"car{i}.ply")
+    src = LiveOrbitData(batch_size=2, K=12, steps_per_batch=2, size=32, meshes=tmp_path)
+    assert len(src.sources) == 2
+    b = src.make_batch(0)
+    assert b.x1.shape == (2, 3, 32, 32) and float(b.target1.max()) > 0.2
+
+
+def test_find_meshes_layouts(tmp_path):
+    sn = tmp_path / "shapenet" / "02958343"
+    for model in ("a1", "b2"):
+        (sn / model / "models").mkdir(parents=True)
+        meshes.cube().save_obj(sn / model / "models" / "model_normalized.obj")
+        (sn / model / "models" / "extra.obj").write_text("")
+    assert [p.parts[-3] for p in find_meshes(tmp_path / "shapenet")] == ["a1", "b2"]
+    torcs = tmp_path / "torcs" / "car"
+    torcs.mkdir(parents=True)
+    for name in ("car.acc", "car-lod1.acc", "car-lod2.acc"):
+        (torcs / name).write_text("AC3Db\n")
+    assert [p.name for p in find_meshes(tmp_path / "torcs")] == ["car.acc"]
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ValueError, match="no mesh files found"):
+        find_meshes(tmp_path / "empty")
+    with pytest.raises(ValueError, match="is not a directory"):
+        find_meshes(tmp_path / "missing")
+
+
+def test_bad_meshes_are_skipped_with_a_warning(tmp_path):
+    meshes.procedural_car(0).save_ply(tmp_path / "good.ply")
+    (tmp_path / "bad.obj").write_text("f 1 2 3\n")
+    src = LiveOrbitData(batch_size=4, K=12, steps_per_batch=2, size=32, meshes=tmp_path)
+    with pytest.warns(RuntimeWarning, match=r"skipping mesh .*bad\.obj"):
+        for g in range(4):
+            src.make_batch(g)
+    (tmp_path / "good.ply").unlink()
+    only_bad = LiveOrbitData(batch_size=2, K=12, steps_per_batch=2, size=32, meshes=tmp_path)
+    from orbitnet.render import RenderError
+
+    with pytest.warns(RuntimeWarning), pytest.raises(RenderError, match="every mesh failed to load"):
+        only_bad.make_batch(0)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"batch_size": 0}, "batch_size must be a positive integer"),
+    ({"steps_per_batch": 40}, r"steps_per_batch must be within \[1, K=36\]"),
+    ({"elevations": [100]}, r"elevations must be a non-empty list within \[-90, 90\]"),
+    ({"lighting_jitter": 2}, r"lighting_jitter must be within \[0, 1\]"),
+    ({"rank": 2, "world_size": 2}, r"rank must be within \[0, world_size=2\)"),
+    ({"meshes": "/nonexistent/meshes"}, "meshes: /nonexistent/meshes is not a directory"),
+    ({"backgrounds": "/nonexistent/photos"}, "backgrounds: /nonexistent/photos is not a directory"),
+])
+def test_bad_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        LiveOrbitData(**kwargs)
+
+
+def test_background_pool(tmp_path):
+    pool = BackgroundPool()
+    assert len(pool) >= 10
+    crops = pool.crops(5, 32, np.random.default_rng(0))
+    assert crops.shape == (5, 32, 32, 3) and crops.dtype == np.float32 and crops.max() > 50
+    from skimage.io import imsave
+
+    imsave(tmp_path / "gray.png", np.full((40, 50), 128, np.uint8), check_contrast=False)
+    own = BackgroundPool(tmp_path)
+    assert np.allclose(own.crops(2, 16, np.random.default_rng(1)), 128, atol=1)
+    (tmp_path / "sub").mkdir()
+    with pytest.raises(ValueError, match="no images found"):
+        BackgroundPool(tmp_path / "sub")
+
+
+def test_static_source_matches_the_dataset(tmp_path):
+    meshes.procedural_car(1).save_ply(tmp_path / "car.ply")
+    out = tmp_path / "ds"
+    run = subprocess.run([str(__import__("pathlib").Path(sys.executable).parent / "render_orbits"), "-q",
+                          "--size", "32", "--azimuths", "12", "--elevations", "0,20", "-o", str(out),
+                          str(tmp_path / "car.ply")], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    src = StaticOrbitData(out, batch_size=3, K=12, steps_per_batch=4, background_prob=0.0)
+    b = src.make_batch(0)
+    assert b.target1.shape == (3, 4, 3, 32, 32)
+    # Grid azimuths only; the targets of input 2 are the orbit shifted by its azimuth.
+    assert torch.allclose(b.theta1 / 30, torch.round(b.theta1 / 30))
+    orbit = composite_batch(src.index.load_orbit("car", float(b.elevation[0])), 0.0)  # (12, 3, H, W)
+    k0 = int(round(float(b.theta2[0]) / 30))
+    assert torch.allclose(b.target2[0], orbit[(k0 + b.steps) % 12])
+    assert torch.allclose(b.x2[0], orbit[k0])
+    with pytest.raises(ValueError, match=r"orbits have 12 views, the model needs K = 36"):
+        StaticOrbitData(out, K=36)
+
+
+def test_real_pairs(tmp_path):
+    from skimage.io import imsave
+
+    rows = ["image,object,azimuth"]
+    for obj in ("a", "b"):
+        for az in (0, 90):
+            name = f"{obj}_{az}.png"
+            imsave(tmp_path / name, np.full((20, 40, 3), 200, np.uint8), check_contrast=False)
+            rows.append(f"{name},{obj},{az}")
+    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    src = RealPairData(tmp_path, batch_size=4, K=36, size=32)
+    b = src.make_batch(0)
+    assert b.target1 is None and not b.has_target.any()
+    assert torch.allclose(b.pose_diff % 9, torch.zeros(4))  # 0 or 90 degrees apart: 9 or 27 steps
+    # Longest side 64 -> 32 here, zero padding above and below (paper section 3.4).
+    img = load_real_image(tmp_path / "a_0.png", 32)
+    assert img.shape == (3, 32, 32) and float(img[:, 0].abs().max()) == 0 and float(img[:, 16].mean()) > 0.7
+    (tmp_path / "labels.csv").write_text("image,object\n")
+    with pytest.raises(ValueError, match=r"missing columns \['azimuth'\]"):
+        RealPairData(tmp_path)
