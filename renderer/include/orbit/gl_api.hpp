@@ -25,23 +25,12 @@ namespace orbit {
     X(void, ClearDepth, (GLdouble d))                                                             \
     X(void, Clear, (GLbitfield mask))                                                             \
     X(void, DepthFunc, (GLenum func))                                                             \
-    X(void, Finish, (void))                                                                       \
     X(void, PixelStorei, (GLenum pname, GLint param))                                             \
-    X(void, ReadBuffer, (GLenum mode))                                                            \
-    X(void, DrawBuffers, (GLsizei n, const GLenum* bufs))                                         \
     X(void, ReadPixels, (GLint x, GLint y, GLsizei w, GLsizei h, GLenum f, GLenum t, void* p))    \
     X(void, GenFramebuffers, (GLsizei n, GLuint* ids))                                            \
     X(void, DeleteFramebuffers, (GLsizei n, const GLuint* ids))                                   \
     X(void, BindFramebuffer, (GLenum target, GLuint id))                                          \
-    X(void, FramebufferRenderbuffer, (GLenum t, GLenum a, GLenum rt, GLuint rb))                  \
     X(GLenum, CheckFramebufferStatus, (GLenum target))                                            \
-    X(void, BlitFramebuffer, (GLint, GLint, GLint, GLint, GLint, GLint, GLint, GLint,             \
-                              GLbitfield, GLenum))                                                \
-    X(void, GenRenderbuffers, (GLsizei n, GLuint* ids))                                           \
-    X(void, DeleteRenderbuffers, (GLsizei n, const GLuint* ids))                                  \
-    X(void, BindRenderbuffer, (GLenum target, GLuint id))                                         \
-    X(void, RenderbufferStorageMultisample, (GLenum t, GLsizei s, GLenum f, GLsizei w, GLsizei h)) \
-    X(void, RenderbufferStorage, (GLenum t, GLenum f, GLsizei w, GLsizei h))                      \
     X(GLuint, CreateShader, (GLenum type))                                                        \
     X(void, ShaderSource, (GLuint s, GLsizei n, const GLchar* const* src, const GLint* len))     \
     X(void, CompileShader, (GLuint s))                                                            \
@@ -84,7 +73,6 @@ namespace orbit {
                                GLuint dst, GLenum dt, GLint dl, GLint dx, GLint dy, GLint dz,     \
                                GLsizei w, GLsizei h, GLsizei d))                                  \
     X(void, TexParameteri, (GLenum t, GLenum pname, GLint v))                                     \
-    X(void, GenerateMipmap, (GLenum target))                                                      \
     X(void, TexBuffer, (GLenum target, GLenum format, GLuint buffer))                             \
     X(void, FramebufferTexture, (GLenum target, GLenum attachment, GLuint tex, GLint level))     \
     X(void, FramebufferTextureLayer, (GLenum t, GLenum a, GLuint tex, GLint level, GLint layer))  \
