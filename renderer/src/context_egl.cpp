@@ -92,14 +92,8 @@ public:
                                       EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
         context_ = eglCreateContext(display_, config, EGL_NO_CONTEXT, ctx_attribs);
         ORBIT_CHECK(context_ != EGL_NO_CONTEXT, egl_error("eglCreateContext (OpenGL 4.3 core)"));
-        make_current();
-        try {
-            finish_init(&get_proc);
-        } catch (...) {
-            release_current();
-            throw;
-        }
-        release_current();
+        ContextLock current(*this);  // (the derived class is complete here: virtual calls are safe)
+        finish_init(&get_proc);
     }
 
     void make_current() override {

@@ -60,14 +60,8 @@ public:
         context_ = lib.create(attribs, nullptr);
         ORBIT_CHECK(context_, "OSMesaCreateContextAttribs failed for an OpenGL 4.3 core context");
         info_.backend = "osmesa";
-        make_current();
-        try {
-            finish_init(&get_proc);
-        } catch (...) {
-            release_current();
-            throw;
-        }
-        release_current();
+        ContextLock current(*this);  // (the derived class is complete here: virtual calls are safe)
+        finish_init(&get_proc);
     }
     void make_current() override {
         // OSMesa needs a colour buffer; all rendering goes to framebuffer objects.
