@@ -347,3 +347,21 @@ def test_meshref_is_usable_as_int(renderer):
     assert isinstance(m, MeshRef) and int(m) == m.handle and m.triangles == 12
     assert renderer.render_orbits(m.handle, azimuths=1).shape[0] == 1
     renderer.unload(m)
+
+
+def test_egl_devices_are_listed_and_a_bad_index_is_refused():
+    from orbitnet.render import list_egl_devices
+
+    devices = list_egl_devices()
+    assert devices and all(d.split()[0] in ("software", "hardware") for d in devices)
+    with pytest.raises(ValueError, match=rf"device 99 is out of range: EGL lists {len(devices)} device"):
+        Renderer(size=16, backend="egl-device", device=99)
+
+
+def test_require_hardware_on_a_software_rasteriser():
+    r = Renderer(size=16)
+    if r.info()["hardware"]:
+        assert Renderer(size=16, require_hardware=True).info()["hardware"]
+    else:
+        with pytest.raises(RenderError, match="hardware rendering was required but the context renders with llvmpipe"):
+            Renderer(size=16, require_hardware=True)
