@@ -1,0 +1,560 @@
+"""Readers of the paper's benchmark data sets: EPFL Multi-View Car and PASCAL3D+ cars.
+
+Neither data set can be downloaded here; these readers follow their published layouts so that a
+user who has them can run the paper's protocol (accuracy-36 on EPFL, 24-view AVP on
+PASCAL3D+), and the tests check them on small fixtures written in the same formats.
+
+Every sample's ``azimuth`` is converted to **this project's convention** (the object's rotation
+about the vertical, counter-clockwise seen from above, 0 when the camera faces the car's front;
+see ``DESIGN.md``); each reader also keeps the data set's own value.
+
+EPFL Multi-View Car (``epfl-gims08``)
+--------------------------------------
+``tripod-seq/tripod-seq.txt`` describes the 20 turntable sequences, one item per line, as the
+data set's README gives it::
+
+    number of sequences
+    image width  image height
+    frames in seq. 1  frames in seq. 2  ...
+    printf format of the image files      (tripod_seq_%02d_%03d.jpg: sequence, frame, from 1)
+    printf format of the bounding boxes   (bbox_%02d.txt; optional here)
+    frames covering 360 degrees in seq. 1  ...
+    frame number of the frontal view in seq. 1  ...
+    rotation sense of seq. 1  ...         (+1 clockwise seen from the top, -1 counter-clockwise)
+
+Labels come from the frame number, assuming a constant turntable speed (the standard
+procedure): the turntable angle of frame ``f`` is ``(f - frontal) * 360 / frames_per_360``, and
+since this project's azimuth turns counter-clockwise, ``azimuth = -sense * angle mod 360``. The
+cars turn more than once in most sequences; every frame is kept, its angle taken mod 360.
+Sequences 1-10 are the training split and 11-20 the test split (Ghodrati et al., as the paper).
+``bbox_%02d.txt`` holds one ``x y width height`` line per frame (top-left corner, pixels).
+
+PASCAL3D+ cars
+--------------
+``Annotations/car_pascal/<id>.mat`` (or ``car_imagenet``) holds a MATLAB struct ``record`` with
+``record.filename`` and ``record.objects(i)`` having ``.class``, ``.bbox`` ``[x1 y1 x2 y2]``
+(1-based, inclusive), ``.viewpoint`` (``.azimuth``, ``.elevation``, ``.distance``; objects
+annotated only coarsely have ``distance == 0`` and ``.azimuth_coarse``), ``.truncated``,
+``.occluded`` and ``.difficult``; images are ``Images/car_pascal/<filename>``. PASCAL3D+'s
+azimuth ``a`` is the camera's angle around the object: its toolkit (``project_3d.m``) puts the
+camera at ``(sin a, -cos a)`` in the CAD frame, so the camera circles counter-clockwise seen
+from above as ``a`` grows, and ``a = 0`` is taken as the frontal view. The camera going
+counter-clockwise around the car is the car turning clockwise in front of the camera, so
+``azimuth = -a mod 360`` here (``azimuth_sense=-1``). Check it on a few images of your copy
+(a car seen from its left side should come out near 270 here) and pass ``azimuth_sense=+1``
+if it disagrees. The 24-view AVP bins are centred on multiples of
+15 degrees (the toolkit's ``find_interval``); :func:`average_viewpoint_precision` computes AVP
+from detections VOC-style.
+
+Running the paper's protocol
+----------------------------
+Absolute pose is gauged against one synthetic view of known azimuth (paper section 3.5);
+relative pose compares frames of the same EPFL sequence::
+
+    from orbitnet.datasets import EPFLCars
+    from orbitnet.evaluate import evaluate_orbits, format_reports
+    from orbitnet.pose import PoseEstimator
+
+    est = PoseEstimator.from_checkpoint("runs/cars")
+    test = EPFLCars("epfl-gims08", split="test")
+    X = est.orbits(test.load(est.image_size))                  # (N, K, 2)
+    ref = est.orbits(reference_view)                           # e.g. a render at azimuth 0
+    out = evaluate_orbits(X, test.azimuths, test.groups, reference_orbits=ref,
+                          reference_azimuths=[0.0], pairs=2000)
+    print(format_reports({k: v["reports"] for k, v in out.items()}))   # accuracy_36: EPFL's
+
+For PASCAL3D+ the same call without ``groups`` gives the 24-bin viewpoint accuracy with
+ground-truth boxes (``accuracy_24``); :func:`average_viewpoint_precision` takes detections.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+__all__ = ["EPFLSequence", "EPFLSample", "EPFLCars", "Pascal3DObject", "Pascal3DCars",
+           "crop_to_square", "load_crops", "average_viewpoint_precision", "EPFL_TRAIN", "EPFL_TEST"]
+
+#: EPFL sequences of the training and test splits (1-based).
+EPFL_TRAIN = tuple(range(1, 11))
+EPFL_TEST = tuple(range(11, 21))
+
+PathLike = Union[str, os.PathLike]
+
+
+# --------------------------------------------------------------------------------------------
+# Crops
+# --------------------------------------------------------------------------------------------
+
+def _imread_rgb(path: PathLike) -> np.ndarray:
+    from skimage.io import imread
+
+    try:
+        img = np.asarray(imread(path))
+    except Exception as e:
+        raise ValueError(f"{path}: cannot read image: {e}") from None
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    img = img[..., :3]
+    if img.dtype != np.uint8:
+        img = (np.clip(img.astype(np.float64) / max(1e-12, float(img.max())), 0, 1) * 255 + 0.5).astype(np.uint8)
+    return img
+
+
+def crop_to_square(image: np.ndarray, box: Optional[Sequence[float]], size: int) -> torch.Tensor:
+    """Crop a box, resize its longest side to ``size`` and zero-pad it square (paper section 3.4).
+
+    Parameters
+    ----------
+    image : ndarray, uint8, (H, W, 3)
+    box : (x0, y0, x1, y1) in pixels, 0-based, ``x1``/``y1`` exclusive, or None for the whole image
+        Clipped to the image.
+    size : int
+
+    Returns
+    -------
+    Tensor, float32, (3, size, size) in [0, 1]
+    """
+    h, w = image.shape[:2]
+    if box is not None:
+        x0, y0, x1, y1 = (int(round(float(v))) for v in box)
+        x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1), min(h, y1)
+        if x1 <= x0 or y1 <= y0:
+            raise ValueError(f"box {tuple(box)} does not overlap the {w}x{h} image")
+        image = image[y0:y1, x0:x1]
+    t = torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1)[None].float() / 255.0
+    ch, cw = t.shape[-2:]
+    scale = size / max(ch, cw)
+    nh, nw = max(1, round(ch * scale)), max(1, round(cw * scale))
+    if scale < 1:
+        t = F.interpolate(t, size=(nh, nw), mode="area")
+    else:
+        t = F.interpolate(t, size=(nh, nw), mode="bilinear", align_corners=False)
+    out = torch.zeros(3, size, size)
+    oy, ox = (size - nh) // 2, (size - nw) // 2
+    out[:, oy:oy + nh, ox:ox + nw] = t[0].clamp(0.0, 1.0)
+    return out
+
+
+def load_crops(samples: Iterable, size: int = 64, crop: bool = True) -> torch.Tensor:
+    """Model inputs for samples of either reader: ``(N, 3, size, size)`` float in [0, 1].
+
+    Each sample's ``path`` is read and, with ``crop``, cut to its ``box`` (when it has one).
+    """
+    out = [crop_to_square(_imread_rgb(s.path), s.box if crop else None, size) for s in samples]
+    if not out:
+        raise ValueError("no samples to load")
+    return torch.stack(out)
+
+
+# --------------------------------------------------------------------------------------------
+# EPFL Multi-View Car
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class EPFLSequence:
+    """One turntable sequence of ``tripod-seq.txt`` (frames numbered from 1)."""
+
+    index: int
+    frames: int
+    frames_per_360: float
+    frontal: int
+    sense: int
+
+    def turntable_angle(self, frame) -> np.ndarray:
+        """The turntable's angle at ``frame`` from the frontal frame, degrees in [0, 360), in its own sense."""
+        return np.mod((np.asarray(frame, np.float64) - self.frontal) * 360.0 / self.frames_per_360, 360.0)
+
+    def azimuth(self, frame) -> np.ndarray:
+        """This project's azimuth of ``frame``: ``-sense * turntable_angle`` mod 360."""
+        return np.mod(-self.sense * self.turntable_angle(frame), 360.0)
+
+
+@dataclass(frozen=True)
+class EPFLSample:
+    """One frame: image path, sequence and frame (1-based), azimuth (this project's convention),
+    the data set's turntable angle, and the bounding box ``(x0, y0, x1, y1)`` or None."""
+
+    path: Path
+    sequence: int
+    frame: int
+    azimuth: float
+    turntable_angle: float
+    box: Optional[Tuple[float, float, float, float]]
+
+
+def _printf_name(fmt: str, *values: int) -> str:
+    try:
+        return fmt % values
+    except (TypeError, ValueError):
+        raise ValueError(f"bad printf format {fmt!r} for {len(values)} integers") from None
+
+
+class EPFLCars:
+    """The EPFL Multi-View Car data set (``epfl-gims08``), from its ``tripod-seq.txt``.
+
+    Parameters
+    ----------
+    root : str or PathLike
+        The folder holding ``tripod-seq.txt`` and the images, or a folder above it
+        (``epfl-gims08/`` with ``tripod-seq/`` inside).
+    split : {"test", "train", "all"} or sequence of int
+        Sequences 11-20, 1-10, all, or the given ones (1-based).
+    check_files : bool
+        Raise if an image of the split is missing.
+
+    Attributes
+    ----------
+    sequences : dict int -> EPFLSequence
+    width, height : int
+    samples : list of EPFLSample
+        The frames of the split, in sequence and frame order.
+
+    Raises
+    ------
+    ValueError
+        Missing or malformed ``tripod-seq.txt`` (naming the file and line), missing images.
+    """
+
+    def __init__(self, root: PathLike, split: Union[str, Sequence[int]] = "test", check_files: bool = True):
+        root = Path(root)
+        candidates = [root / "tripod-seq.txt", root / "tripod-seq" / "tripod-seq.txt"]
+        meta = next((c for c in candidates if c.is_file()), None)
+        if meta is None:
+            raise ValueError(f"EPFL cars: no tripod-seq.txt in {root} or {root / 'tripod-seq'}")
+        self.meta_path, self.folder = meta, meta.parent
+        self._parse(meta)
+        if isinstance(split, str):
+            chosen = {"test": EPFL_TEST, "train": EPFL_TRAIN, "all": tuple(self.sequences)}.get(split)
+            if chosen is None:
+                raise ValueError(f"split must be 'train', 'test', 'all' or a list of sequences, got {split!r}")
+        else:
+            chosen = tuple(int(s) for s in split)
+        missing = sorted(set(chosen) - set(self.sequences))
+        if missing:
+            raise ValueError(f"{meta}: the data set has sequences 1-{len(self.sequences)}, not {missing}")
+        self.split = chosen
+        self.samples: List[EPFLSample] = []
+        for s in chosen:
+            seq = self.sequences[s]
+            boxes = self._boxes(s, seq.frames)
+            frames = np.arange(1, seq.frames + 1)
+            az, ang = seq.azimuth(frames), seq.turntable_angle(frames)
+            for f in frames:
+                path = self.folder / _printf_name(self.image_format, s, int(f))
+                if check_files and not path.is_file():
+                    raise ValueError(f"EPFL cars: {path} is missing (sequence {s}, frame {f})")
+                self.samples.append(EPFLSample(path, s, int(f), float(az[f - 1]), float(ang[f - 1]),
+                                               boxes[f - 1] if boxes is not None else None))
+
+    def _parse(self, meta: Path) -> None:
+        lines = [(i + 1, ln.split()) for i, ln in enumerate(meta.read_text().splitlines()) if ln.strip()]
+
+        def fail(line: int, what: str):
+            raise ValueError(f"{meta}:{line}: {what}")
+
+        def numbers(k: int, n: int, what: str, kind=float) -> list:
+            if k >= len(lines):
+                fail(lines[-1][0] if lines else 1, f"ends before the line of {what}")
+            line, toks = lines[k]
+            if len(toks) != n:
+                fail(line, f"expected {n} values ({what}), got {len(toks)}")
+            try:
+                return [kind(float(t)) if kind is int else kind(t) for t in toks]
+            except ValueError:
+                fail(line, f"expected numbers ({what}), got {' '.join(toks)}")
+
+        n = numbers(0, 1, "the number of sequences", int)[0]
+        if n < 1:
+            fail(lines[0][0], f"the number of sequences must be positive, got {n}")
+        self.width, self.height = numbers(1, 2, "image width and height", int)
+        frames = numbers(2, n, "frames per sequence", int)
+        # One or two printf formats follow: the images', then (in the published file) the boxes'.
+        k, formats = 3, []
+        while k < len(lines) and "%" in " ".join(lines[k][1]) and len(formats) < 2:
+            formats.append(" ".join(lines[k][1]))
+            k += 1
+        if not formats:
+            fail(lines[min(3, len(lines) - 1)][0], "expected the printf format of the image files "
+                                                   "(e.g. tripod_seq_%02d_%03d.jpg)")
+        self.image_format = formats[0]
+        self.box_format = formats[1] if len(formats) > 1 else None
+        per360 = numbers(k, n, "frames covering 360 degrees per sequence")
+        frontal = numbers(k + 1, n, "frontal frame per sequence", int)
+        sense = numbers(k + 2, n, "rotation sense per sequence", int)
+        self.sequences = {}
+        for i in range(n):
+            if frames[i] < 1 or per360[i] <= 0:
+                fail(lines[2][0], f"sequence {i + 1}: frames and frames per 360 degrees must be positive")
+            if sense[i] not in (-1, 1):
+                fail(lines[k + 2][0], f"sequence {i + 1}: rotation sense must be +1 or -1, got {sense[i]}")
+            self.sequences[i + 1] = EPFLSequence(i + 1, frames[i], float(per360[i]), frontal[i], sense[i])
+
+    def _boxes(self, s: int, frames: int) -> Optional[list]:
+        if self.box_format is None:
+            return None
+        path = self.folder / _printf_name(self.box_format, s)
+        if not path.is_file():
+            return None
+        boxes = []
+        for i, ln in enumerate(path.read_text().splitlines()):
+            toks = ln.replace(",", " ").split()
+            if not toks:
+                continue
+            try:
+                x, y, w, h = (float(t) for t in toks[:4])
+            except ValueError:
+                raise ValueError(f"{path}:{i + 1}: expected 'x y width height', got {ln!r}") from None
+            boxes.append((x, y, x + w, y + h))
+        if len(boxes) < frames:
+            raise ValueError(f"{path}: {len(boxes)} boxes for {frames} frames")
+        return boxes
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    @property
+    def azimuths(self) -> np.ndarray:
+        """``(N,)`` azimuths of the samples, degrees (this project's convention)."""
+        return np.array([s.azimuth for s in self.samples])
+
+    @property
+    def groups(self) -> np.ndarray:
+        """``(N,)`` sequence of each sample: relative pose is measured within a sequence."""
+        return np.array([s.sequence for s in self.samples])
+
+    def load(self, size: int = 64, crop: bool = True) -> torch.Tensor:
+        """All samples as model inputs ``(N, 3, size, size)`` (:func:`load_crops`)."""
+        return load_crops(self.samples, size, crop)
+
+
+# --------------------------------------------------------------------------------------------
+# PASCAL3D+
+# --------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Pascal3DObject:
+    """One annotated car: image, box ``(x0, y0, x1, y1)`` (0-based, exclusive), azimuth in this
+    project's convention, the annotation's azimuth and elevation, and its flags."""
+
+    path: Path
+    record: str
+    index: int
+    box: Tuple[float, float, float, float]
+    azimuth: float
+    pascal_azimuth: float
+    elevation: float
+    truncated: bool
+    occluded: bool
+    difficult: bool
+
+
+def _field(obj, name: str, default=None):
+    v = getattr(obj, name, default)
+    if isinstance(v, np.ndarray) and v.size == 0:
+        return default
+    return v
+
+
+def _scalar(v, default=0.0) -> float:
+    if v is None:
+        return default
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    return float(a[0]) if a.size else default
+
+
+class Pascal3DCars:
+    """Car annotations of PASCAL3D+ (``Annotations/car_pascal/*.mat``).
+
+    Parameters
+    ----------
+    root : str or PathLike
+        The ``PASCAL3D+_release1.1`` folder (holding ``Annotations/`` and ``Images/``).
+    subset : str
+        ``"car_pascal"`` (default) or ``"car_imagenet"``.
+    ids : sequence of str, or a path to an image-set file, optional
+        Records to read (file stems); a file holds one id per line, its first column (so VOC's
+        ``ImageSets/Main/car_val.txt`` works, its ``-1`` rows skipped). Default: every record.
+    include_difficult, include_truncated, include_occluded : bool
+        Which objects to keep (default: all but difficult ones, as the benchmark).
+    azimuth_sense : {-1, +1}
+        ``azimuth = azimuth_sense * pascal_azimuth mod 360`` (module docstring).
+    check_files : bool
+        Raise if an image is missing.
+
+    Attributes
+    ----------
+    samples : list of Pascal3DObject
+
+    Raises
+    ------
+    ValueError
+        A missing folder or file, or a record that does not have PASCAL3D+'s structure (named).
+    """
+
+    def __init__(self, root: PathLike, subset: str = "car_pascal", ids=None, include_difficult: bool = False,
+                 include_truncated: bool = True, include_occluded: bool = True, azimuth_sense: int = -1,
+                 check_files: bool = True, classes: Sequence[str] = ("car",)):
+        from scipy.io import loadmat
+
+        if azimuth_sense not in (-1, 1):
+            raise ValueError(f"azimuth_sense must be +1 or -1, got {azimuth_sense!r}")
+        self.root = Path(root)
+        ann = self.root / "Annotations" / subset
+        if not ann.is_dir():
+            raise ValueError(f"PASCAL3D+: {ann} is not a directory")
+        self.image_dir = self.root / "Images" / subset
+        if ids is None:
+            files = sorted(ann.glob("*.mat"))
+        else:
+            files = [ann / f"{i}.mat" for i in self._read_ids(ids)]
+        if not files:
+            raise ValueError(f"PASCAL3D+: no annotation files in {ann}")
+        self.samples: List[Pascal3DObject] = []
+        for f in files:
+            if not f.is_file():
+                raise ValueError(f"PASCAL3D+: {f} is missing")
+            try:
+                record = loadmat(f, squeeze_me=True, struct_as_record=False)["record"]
+            except Exception as e:
+                raise ValueError(f"{f}: not a PASCAL3D+ annotation (a MATLAB file with 'record'): {e}") from None
+            filename = _field(record, "filename")
+            objects = _field(record, "objects")
+            if filename is None or objects is None:
+                raise ValueError(f"{f}: record has no filename or objects")
+            path = self.image_dir / str(filename)
+            kept = 0
+            for i, obj in enumerate(np.atleast_1d(objects)):
+                if str(_field(obj, "class", "")) not in classes:
+                    continue
+                vp = _field(obj, "viewpoint")
+                if vp is None:  # objects without a viewpoint annotation
+                    continue
+                if _scalar(_field(vp, "distance"), 0.0) == 0.0 and _field(vp, "azimuth_coarse") is not None:
+                    az, el = _scalar(_field(vp, "azimuth_coarse")), _scalar(_field(vp, "elevation_coarse"))
+                else:
+                    az, el = _scalar(_field(vp, "azimuth")), _scalar(_field(vp, "elevation"))
+                difficult = bool(_scalar(_field(obj, "difficult"), 0))
+                truncated = bool(_scalar(_field(obj, "truncated"), 0))
+                occluded = bool(_scalar(_field(obj, "occluded"), 0))
+                if (difficult and not include_difficult) or (truncated and not include_truncated) \
+                        or (occluded and not include_occluded):
+                    continue
+                bbox = np.asarray(_field(obj, "bbox", []), dtype=np.float64).reshape(-1)
+                if bbox.size != 4:
+                    raise ValueError(f"{f}: object {i + 1} has no 4-value bbox")
+                box = (bbox[0] - 1.0, bbox[1] - 1.0, bbox[2], bbox[3])  # 1-based inclusive -> 0-based exclusive
+                self.samples.append(Pascal3DObject(path, f.stem, i + 1, tuple(float(b) for b in box),
+                                                   float(np.mod(azimuth_sense * az, 360.0)), az, el,
+                                                   truncated, occluded, difficult))
+                kept += 1
+            if kept and check_files and not path.is_file():
+                raise ValueError(f"PASCAL3D+: {path} is missing (record {f.name})")
+
+    @staticmethod
+    def _read_ids(ids) -> List[str]:
+        if isinstance(ids, (str, os.PathLike)) and Path(ids).is_file():
+            out = []
+            for ln in Path(ids).read_text().splitlines():
+                toks = ln.split()
+                if toks and not (len(toks) > 1 and toks[1] == "-1"):
+                    out.append(toks[0])
+            return out
+        if isinstance(ids, (str, os.PathLike)):
+            raise ValueError(f"PASCAL3D+: image set {ids} does not exist")
+        return [str(i) for i in ids]
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    @property
+    def azimuths(self) -> np.ndarray:
+        """``(N,)`` azimuths of the samples, degrees (this project's convention)."""
+        return np.array([s.azimuth for s in self.samples])
+
+    def load(self, size: int = 64, crop: bool = True) -> torch.Tensor:
+        """All samples as model inputs ``(N, 3, size, size)``: box crops, zero-padded (:func:`load_crops`)."""
+        return load_crops(self.samples, size, crop)
+
+
+def _iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of one box ``a`` (4,) with boxes ``b`` (M, 4), ``(x0, y0, x1, y1)``."""
+    ix = np.clip(np.minimum(a[2], b[:, 2]) - np.maximum(a[0], b[:, 0]), 0, None)
+    iy = np.clip(np.minimum(a[3], b[:, 3]) - np.maximum(a[1], b[:, 1]), 0, None)
+    inter = ix * iy
+    area = lambda r: np.clip(r[..., 2] - r[..., 0], 0, None) * np.clip(r[..., 3] - r[..., 1], 0, None)
+    return inter / np.maximum(area(a) + area(b) - inter, 1e-12)
+
+
+def _voc_ap(recall: np.ndarray, precision: np.ndarray) -> float:
+    mrec = np.concatenate([[0.0], recall, [1.0]])
+    mpre = np.concatenate([[0.0], precision, [0.0]])
+    for i in range(mpre.size - 2, -1, -1):
+        mpre[i] = max(mpre[i], mpre[i + 1])
+    i = np.flatnonzero(mrec[1:] != mrec[:-1]) + 1
+    return float(np.sum((mrec[i] - mrec[i - 1]) * mpre[i]))
+
+
+def average_viewpoint_precision(detections: Sequence[Tuple[str, Sequence[float], float, float]],
+                                ground_truth: Sequence[Tuple[str, Sequence[float], float, bool]],
+                                bins: int = 24, iou: float = 0.5) -> dict:
+    """AVP (Xiang et al.): average precision where a detection counts only with the right view bin.
+
+    Detections are taken by decreasing score; each is matched to the unmatched ground-truth
+    box of its image with the largest IoU >= ``iou`` (VOC rules; a match to a difficult object
+    counts neither way). A matched detection is a true positive for AP, and for AVP only if
+    its azimuth falls in the ground truth's bin (:func:`orbitnet.evaluate.bin_index`, bins
+    centred on multiples of ``360 / bins``).
+
+    Parameters
+    ----------
+    detections : sequence of (image id, box (x0, y0, x1, y1), score, azimuth)
+    ground_truth : sequence of (image id, box, azimuth, difficult)
+    bins : int
+        24 for the paper's AVP-24.
+
+    Returns
+    -------
+    dict
+        ``ap``, ``avp`` and ``viewpoint_accuracy`` (the fraction of matched detections in the
+        right bin).
+    """
+    from .evaluate import bin_index
+
+    gt_by_image: dict = {}
+    for img, box, az, difficult in ground_truth:
+        gt_by_image.setdefault(img, []).append((np.asarray(box, np.float64), float(az), bool(difficult)))
+    npos = sum(1 for g in ground_truth if not g[3])
+    if npos == 0:
+        raise ValueError("ground_truth holds no non-difficult object")
+    used = {img: np.zeros(len(v), bool) for img, v in gt_by_image.items()}
+    order = sorted(range(len(detections)), key=lambda i: -float(detections[i][2]))
+    tp, tpv, fp = [], [], []
+    for i in order:
+        img, box, _, az = detections[i]
+        gts = gt_by_image.get(img, [])
+        hit, view = False, False
+        if gts:
+            ov = _iou(np.asarray(box, np.float64), np.stack([g[0] for g in gts]))
+            j = int(np.argmax(ov))
+            if ov[j] >= iou:
+                if gts[j][2]:  # difficult: ignored
+                    continue
+                if not used[img][j]:
+                    used[img][j] = True
+                    hit = True
+                    view = bool(bin_index([az], bins)[0] == bin_index([gts[j][1]], bins)[0])
+        tp.append(hit)
+        tpv.append(hit and view)
+        fp.append(not hit)
+    tp_c, tpv_c, fp_c = np.cumsum(tp), np.cumsum(tpv), np.cumsum(fp)
+    denom = np.maximum(tp_c + fp_c, 1)
+    recall = tp_c / npos
+    matched = int(tp_c[-1]) if tp_c.size else 0
+    return {"ap": _voc_ap(recall, tp_c / denom), "avp": _voc_ap(recall, tpv_c / denom),
+            "viewpoint_accuracy": float(tpv_c[-1] / matched) if matched else 0.0}

@@ -1,0 +1,465 @@
+"""Evaluation of pose estimates: error metrics, reports, and the rendered-mesh protocol.
+
+Metrics (all from the circular absolute error ``err = |wrap(pred - true)|`` in ``[0, 180]``)
+-----------------------------------------------------------------------------------------
+``accuracy_36``
+    The fraction with ``bin36(pred) == bin36(true)``: 36 bins of 10 degrees **centred** on
+    0, 10, ..., 350 (bin 0 is [-5, 5)), the binning of the PASCAL3D+ toolkit's
+    ``find_interval`` used for AVP, and the paper's accuracy-36 on EPFL. For a bin estimate
+    (a multiple of 10 degrees) it is the fraction whose true angle lies within +-5 degrees of it.
+``within_5``
+    The fraction with ``err <= 5``: what "the bin is correct" means for a *relative* pose,
+    where there is no fixed grid for the truth; it equals ``accuracy_36`` for bin estimates of
+    true angles away from bin edges, and is the fairer measure of sub-bin estimates.
+``accuracy_24``
+    24 bins of 15 degrees centred on 0, 15, ..., 345 (PASCAL3D+'s 24-view AVP binning).
+``within_30``
+    ``err <= 30`` (often called Acc_pi/6).
+``median_error``, ``mean_error``
+    Degrees.
+``accurate``, ``nearby``, ``other``, ``opposite``
+    The error modes of Redondo-Cabrera et al. as the paper uses them: nearby
+    ``15 <= err <= 30``, other ``30 < err <= 165``, opposite ``err > 165``; ``accurate``
+    (``err < 15``) completes the partition, so the four fractions sum to 1.
+
+The protocol on meshes (:func:`evaluate_meshes`) renders turntables of meshes the model has not
+seen and measures relative pose over pairs of views of the same object (same elevation) and
+absolute pose gauged against a synthetic reference view of known azimuth (paper section 3.5),
+each with the bin, Fourier and parabolic estimates of :mod:`orbitnet.pose`.
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Mapping, Optional, Sequence
+
+import numpy as np
+import torch
+
+from .pose import METHODS, OrbitComparison, PoseEstimator, compare_orbits, wrap_degrees
+
+__all__ = ["angular_error", "bin_index", "bin_accuracy", "pose_report", "format_reports",
+           "evaluate_orbits", "evaluate_meshes", "MeshEvaluation", "REPORT_KEYS"]
+
+#: The keys of :func:`pose_report`, in table order.
+REPORT_KEYS = ("n", "accuracy_36", "within_5", "accuracy_24", "within_30", "median_error",
+               "mean_error", "accurate", "nearby", "other", "opposite")
+
+#: Seed of the procedural car used as the default synthetic reference of :func:`evaluate_meshes`.
+REFERENCE_CAR_SEED = 20180903
+
+
+def _angles(a, name: str) -> np.ndarray:
+    if isinstance(a, torch.Tensor):
+        a = a.detach().cpu().numpy()
+    out = np.asarray(a, dtype=np.float64).reshape(-1)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{name} must be finite angles in degrees")
+    return out
+
+
+def angular_error(pred, true) -> np.ndarray:
+    """Circular absolute error ``|wrap(pred - true)|`` in degrees, in ``[0, 180]``.
+
+    Parameters
+    ----------
+    pred, true : array-like of degrees, broadcastable
+
+    Returns
+    -------
+    ndarray, float64
+    """
+    p, t = _angles(pred, "pred"), _angles(true, "true")
+    return np.abs(wrap_degrees(p - t))
+
+
+def bin_index(angles, bins: int) -> np.ndarray:
+    """Viewpoint bin of each angle: ``bins`` bins of ``360 / bins`` degrees centred on multiples of it.
+
+    Bin 0 is ``[-w/2, w/2)`` with ``w = 360 / bins`` (PASCAL3D+'s ``find_interval``).
+
+    Returns
+    -------
+    ndarray, int64, in ``[0, bins)``
+    """
+    if isinstance(bins, bool) or not isinstance(bins, (int, np.integer)) or bins < 1:
+        raise ValueError(f"bins must be a positive integer, got {bins!r}")
+    w = 360.0 / bins
+    a = np.mod(_angles(angles, "angles") + w / 2.0, 360.0)
+    return (np.floor(a / w).astype(np.int64)) % bins
+
+
+def bin_accuracy(pred, true, bins: int) -> float:
+    """Fraction of estimates in the same viewpoint bin as the truth (:func:`bin_index`)."""
+    p, t = _angles(pred, "pred"), _angles(true, "true")
+    if p.shape != t.shape:
+        raise ValueError(f"pred and true must have the same length, got {p.size} and {t.size}")
+    if p.size == 0:
+        raise ValueError("no estimates to evaluate")
+    return float(np.mean(bin_index(p, bins) == bin_index(t, bins)))
+
+
+def pose_report(pred, true) -> Dict[str, float]:
+    """All the metrics of the module docstring for one set of estimates.
+
+    Parameters
+    ----------
+    pred, true : array-like (N,)
+        Predicted and true angles (absolute azimuths or signed differences), degrees.
+
+    Returns
+    -------
+    dict
+        JSON-able: ``n`` (int) and the :data:`REPORT_KEYS` fractions in [0, 1] and errors in degrees.
+    """
+    p, t = _angles(pred, "pred"), _angles(true, "true")
+    if p.shape != t.shape:
+        raise ValueError(f"pred and true must have the same length, got {p.size} and {t.size}")
+    if p.size == 0:
+        raise ValueError("no estimates to evaluate")
+    err = angular_error(p, t)
+    return {
+        "n": int(p.size),
+        "accuracy_36": bin_accuracy(p, t, 36),
+        "within_5": float(np.mean(err <= 5.0)),
+        "accuracy_24": bin_accuracy(p, t, 24),
+        "within_30": float(np.mean(err <= 30.0)),
+        "median_error": float(np.median(err)),
+        "mean_error": float(np.mean(err)),
+        "accurate": float(np.mean(err < 15.0)),
+        "nearby": float(np.mean((err >= 15.0) & (err <= 30.0))),
+        "other": float(np.mean((err > 30.0) & (err <= 165.0))),
+        "opposite": float(np.mean(err > 165.0)),
+    }
+
+
+_HEADERS = {"n": "n", "accuracy_36": "acc-36", "within_5": "<=5°", "accuracy_24": "acc-24",
+            "within_30": "<=30°", "median_error": "median°", "mean_error": "mean°",
+            "accurate": "<15°", "nearby": "nearby", "other": "other", "opposite": "opposite"}
+
+
+def format_reports(reports: Mapping[str, Mapping[str, float]]) -> str:
+    """A text table, one row per named report (fractions as percentages, errors in degrees).
+
+    Parameters
+    ----------
+    reports : mapping name -> :func:`pose_report` dict
+        Nested mappings (``{"relative": {"bin": r, ...}}``) are flattened to ``relative/bin``.
+    """
+    flat: Dict[str, Mapping[str, float]] = {}
+
+    def walk(prefix: str, m: Mapping) -> None:
+        for k, v in m.items():
+            name = f"{prefix}/{k}" if prefix else str(k)
+            if isinstance(v, Mapping) and "n" in v:
+                flat[name] = v
+            elif isinstance(v, Mapping):
+                walk(name, v)
+
+    walk("", reports)
+    if not flat:
+        raise ValueError("no reports to format")
+    width = max(len("estimate"), *(len(k) for k in flat))
+    cols = [k for k in REPORT_KEYS]
+    head = f"{'estimate':<{width}}" + "".join(f" {_HEADERS[c]:>8}" for c in cols)
+    lines = [head, "-" * len(head)]
+    for name, r in flat.items():
+        cells = []
+        for c in cols:
+            v = r[c]
+            if c == "n":
+                cells.append(f" {int(v):>8d}")
+            elif c.endswith("_error"):
+                cells.append(f" {v:>8.2f}")
+            else:
+                cells.append(f" {100.0 * v:>7.1f}%")
+        lines.append(f"{name:<{width}}" + "".join(cells))
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Evaluation of orbits with known azimuths (any source: rendered meshes, EPFL, PASCAL3D+)
+# --------------------------------------------------------------------------------------------
+
+def _estimates(c: OrbitComparison) -> Dict[str, np.ndarray]:
+    return {m: c.estimate(m).double().numpy() for m in METHODS}
+
+
+def evaluate_orbits(orbits, azimuths, groups=None, *, reference_orbits=None, reference_azimuths=None,
+                    view_reference=None, pairs: Optional[int] = None,
+                    rng: Optional[np.random.Generator] = None) -> Dict[str, Any]:
+    """Relative and absolute pose estimates and reports from orbits of views with known azimuths.
+
+    Parameters
+    ----------
+    orbits : Tensor (V, K, 2)
+        Generated orbits of V views (:meth:`PoseEstimator.orbits`).
+    azimuths : array (V,)
+        True azimuth of each view, degrees (the renderer's convention).
+    groups : array (V,), optional
+        Views with equal group ids show the same object under the same elevation; relative pose
+        is measured over pairs ``(i, j)``, ``i < j``, within a group (``theta_j - theta_i``).
+        ``None``: no relative evaluation.
+    reference_orbits : Tensor (R, K, 2), optional
+        Orbits of synthetic reference views; with ``reference_azimuths`` (R,) and
+        ``view_reference`` (V,) (which reference gauges each view; default 0), the absolute
+        azimuth of each view is ``reference_azimuth + difference(reference, view)``.
+    pairs : int, optional
+        At most this many pairs per group, drawn at random without replacement (default: all).
+    rng : numpy Generator, optional
+        For the pair draws.
+
+    Returns
+    -------
+    dict
+        ``"relative"`` and/or ``"absolute"``, each a dict with ``"reports"`` (estimator ->
+        :func:`pose_report`) and the per-sample arrays: ``true``, ``bin``, ``fourier``,
+        ``parabolic`` and ``index`` (views of each pair, or the view).
+    """
+    X = torch.as_tensor(orbits)
+    az = _angles(azimuths, "azimuths")
+    if X.dim() != 3 or X.shape[0] != az.size:
+        raise ValueError(f"orbits must be (V, K, 2) with V = len(azimuths) = {az.size}, got {tuple(X.shape)}")
+    rng = rng if rng is not None else np.random.default_rng(0)
+    out: Dict[str, Any] = {}
+    if groups is not None:
+        g = np.asarray(groups).reshape(-1)
+        if g.size != az.size:
+            raise ValueError(f"groups must have one entry per view ({az.size}), got {g.size}")
+        first, second = [], []
+        for gid in dict.fromkeys(g.tolist()):  # groups in order of appearance
+            idx = np.flatnonzero(g == gid)
+            i, j = np.triu_indices(idx.size, k=1)
+            if pairs is not None and i.size > pairs:
+                keep = np.sort(rng.choice(i.size, size=pairs, replace=False))
+                i, j = i[keep], j[keep]
+            first.append(idx[i])
+            second.append(idx[j])
+        first_i, second_i = np.concatenate(first), np.concatenate(second)
+        if first_i.size == 0:
+            raise ValueError("no pairs to evaluate: every group holds a single view")
+        c = compare_orbits(X[first_i], X[second_i])
+        true = wrap_degrees(az[second_i] - az[first_i])
+        est = _estimates(c)
+        out["relative"] = {"reports": {m: pose_report(est[m], true) for m in METHODS},
+                           "true": true, **est, "index": np.stack([first_i, second_i], 1),
+                           "undirected": c.undirected_degrees.double().numpy()}
+    if reference_orbits is not None:
+        R = torch.as_tensor(reference_orbits)
+        if R.dim() == 2:
+            R = R.unsqueeze(0)
+        ref_az = _angles(reference_azimuths if reference_azimuths is not None else np.zeros(R.shape[0]),
+                         "reference_azimuths")
+        vr = np.zeros(az.size, np.int64) if view_reference is None else np.asarray(view_reference, np.int64)
+        if R.dim() != 3 or ref_az.size != R.shape[0] or vr.shape != (az.size,) or \
+                (vr.size and (vr.min() < 0 or vr.max() >= R.shape[0])):
+            raise ValueError("reference_orbits (R, K, 2), reference_azimuths (R,) and view_reference "
+                             "(V,) with indices in [0, R) do not fit together")
+        c = compare_orbits(R[vr], X)
+        est = {m: np.mod(ref_az[vr] + d, 360.0) for m, d in _estimates(c).items()}
+        true = np.mod(az, 360.0)
+        out["absolute"] = {"reports": {m: pose_report(est[m], true) for m in METHODS},
+                           "true": true, **est, "index": np.arange(az.size)}
+    if not out:
+        raise ValueError("nothing to evaluate: give groups (relative pose) and/or reference_orbits "
+                         "(absolute pose)")
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The protocol on rendered meshes
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class MeshEvaluation:
+    """Result of :func:`evaluate_meshes`.
+
+    Attributes
+    ----------
+    reports : dict
+        ``{"relative": {"bin": report, "fourier": report, "parabolic": report},
+        "absolute": {...}}`` (:func:`pose_report` dicts).
+    protocol : dict
+        What was measured: meshes, elevations, views per orbit, pairs, backgrounds, reference, K,
+        seed, renderer.
+    relative, absolute : dict
+        Per-sample arrays (see :func:`evaluate_orbits`) plus ``mesh`` and ``elevation`` of
+        each sample.
+    views : dict
+        For the orbit plot: ``images`` uint8 (V, H, W, 3), the model inputs of one mesh at one
+        elevation, their ``f_pose`` (V, 2) and ``azimuths`` (V,), and ``mesh``, ``elevation``.
+    """
+
+    reports: Dict[str, Dict[str, Dict[str, float]]]
+    protocol: Dict[str, Any]
+    relative: Dict[str, np.ndarray]
+    absolute: Dict[str, np.ndarray]
+    views: Dict[str, Any] = field(default_factory=dict)
+
+    def table(self) -> str:
+        """The reports as a text table (:func:`format_reports`)."""
+        return format_reports(self.reports)
+
+    def to_json(self) -> Dict[str, Any]:
+        """Protocol and reports as plain JSON-able values (no per-sample arrays)."""
+        return {"protocol": self.protocol, "reports": self.reports}
+
+
+def _mesh_sources(meshes) -> list:
+    from .data import find_meshes
+
+    if isinstance(meshes, (str, os.PathLike)):
+        return list(find_meshes(meshes))
+    items = list(meshes)
+    if not items:
+        raise ValueError("meshes: the list is empty")
+    return [Path(m) if isinstance(m, (str, os.PathLike)) else m for m in items]
+
+
+def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float] = (-10, 0, 10, 20, 30, 40, 50),
+                    backgrounds=None, renderer=None, *, views: int = 36, continuous: bool = True,
+                    pairs: Optional[int] = None, reference=None, reference_azimuth: float = 0.0,
+                    lighting=None, seed: int = 0, up: str = "auto", forward: str = "auto") -> MeshEvaluation:
+    """Render turntables of unseen meshes and measure relative and absolute pose.
+
+    Protocol. For every mesh and elevation, ``views`` views are rendered at azimuths drawn
+    uniformly from [0, 360) (``continuous=True``, so that sub-bin precision is measurable) or
+    at ``k * 360 / views`` from a random start; each view is composited onto its own random
+    crop of a photograph (``backgrounds``) or black, as a test photograph would be.
+
+    * **Relative pose**: every pair ``(i, j)``, ``i < j``, of views of the same mesh at the
+      same elevation (at most ``pairs`` per orbit), estimate ``theta_j - theta_i``.
+    * **Absolute pose**: each view gauged against a synthetic reference view of known
+      azimuth (paper section 3.5): ``reference`` rendered on black at ``reference_azimuth`` and
+      the view's elevation; ``theta = reference_azimuth + difference(reference, view)``.
+
+    Parameters
+    ----------
+    estimator : PoseEstimator
+    meshes : folder, or sequence of mesh paths / :class:`orbitnet.meshes.Mesh`
+        A folder is searched with :func:`orbitnet.data.find_meshes`. Meshes that fail to load
+        are skipped with a warning.
+    elevations : sequence of float
+        Degrees (default: the paper's -10..50).
+    backgrounds : None, folder, or :class:`orbitnet.data.BackgroundPool`
+        ``None``: black.
+    renderer : orbitnet.render.Renderer, optional
+        Of size ``estimator.image_size``; default a new one.
+    views : int
+        Views per mesh and elevation (>= 2).
+    continuous : bool
+    pairs : int, optional
+        Pairs per orbit (default all ``views * (views - 1) / 2``).
+    reference : Mesh or path, optional
+        The synthetic reference object; default a procedural car (seed
+        :data:`REFERENCE_CAR_SEED`).
+    reference_azimuth : float
+        Its azimuth, degrees.
+    lighting : orbitnet.render.Lighting or mapping, optional
+        Default: the renderer's fixed light.
+    seed : int
+        Azimuths, backgrounds and pair draws.
+    up, forward : str
+        Axes of the mesh files (:meth:`orbitnet.render.Renderer.load`).
+
+    Returns
+    -------
+    MeshEvaluation
+    """
+    from . import meshes as builtin
+    from .data import BackgroundPool, composite_batch
+    from .render import RenderError, Renderer
+
+    if not isinstance(estimator, PoseEstimator):
+        raise ValueError(f"estimator must be a PoseEstimator, got {type(estimator).__name__}")
+    if isinstance(views, bool) or not isinstance(views, (int, np.integer)) or views < 2:
+        raise ValueError(f"views must be an integer >= 2 (pairs need two views), got {views!r}")
+    if pairs is not None and (isinstance(pairs, bool) or not isinstance(pairs, (int, np.integer)) or pairs < 1):
+        raise ValueError(f"pairs must be a positive integer or None, got {pairs!r}")
+    elev = np.asarray(list(elevations), dtype=np.float64)
+    if elev.ndim != 1 or elev.size == 0 or np.any(np.abs(elev) > 90):
+        raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, got {list(elevations)}")
+    sources = _mesh_sources(meshes)
+    size = estimator.image_size
+    if renderer is None:
+        renderer = Renderer(size=size)
+    elif renderer.size != size:
+        raise ValueError(f"the renderer draws {renderer.size}x{renderer.size} views, the model needs "
+                         f"{size}x{size}")
+    if isinstance(backgrounds, (str, os.PathLike)):
+        backgrounds = BackgroundPool(backgrounds)
+    rng = np.random.default_rng(seed)
+    E, V = elev.size, int(views)
+
+    # The synthetic reference, one view per elevation, on black.
+    ref_mesh = builtin.procedural_car(REFERENCE_CAR_SEED) if reference is None else reference
+    ref = renderer.load(ref_mesh, up=up, forward=forward) if isinstance(ref_mesh, (str, os.PathLike)) \
+        else renderer.add(ref_mesh)
+    ref_views = renderer.render_orbits([ref], azimuths=[0.0], elevations=elev,
+                                       start_azimuths=[float(reference_azimuth)], lighting=lighting)
+    renderer.unload(ref)
+    ref_orbits = estimator.orbits(composite_batch(ref_views[0, :, 0], 0.0))  # (E, K, 2)
+
+    orbits, azimuths, groups, mesh_of, elev_of, names = [], [], [], [], [], []
+    plot_views: Dict[str, Any] = {}
+    for src in sources:
+        name = str(src) if isinstance(src, Path) else getattr(src, "name", "mesh")
+        try:
+            ref_m = renderer.load(src, up=up, forward=forward) if isinstance(src, Path) else renderer.add(src)
+        except RenderError as e:
+            warnings.warn(f"skipping mesh {name}: {e}", RuntimeWarning, stacklevel=2)
+            continue
+        if continuous:
+            offsets = np.sort(rng.uniform(0.0, 360.0, size=V))
+        else:
+            offsets = (np.arange(V) * (360.0 / V) + rng.uniform(0.0, 360.0)) % 360.0
+        imgs = renderer.render_orbits([ref_m], azimuths=offsets, elevations=elev,
+                                      lighting=lighting)[0]  # (E, V, H, W, 4)
+        renderer.unload(ref_m)
+        flat = imgs.reshape(E * V, size, size, 4)
+        bg = backgrounds.crops(E * V, size, rng) if backgrounds is not None else 0.0
+        x = composite_batch(flat, bg)  # (E*V, 3, H, W) in [0, 1]
+        X = estimator.orbits(x)  # (E*V, K, 2)
+        m = len(names)
+        names.append(name)
+        orbits.append(X)
+        azimuths.append(np.tile(offsets, E))
+        groups.append(m * E + np.repeat(np.arange(E), V))
+        mesh_of.append(np.full(E * V, m))
+        elev_of.append(np.repeat(elev, V))
+        if not plot_views:
+            e = int(np.argmin(np.abs(elev - 20.0)))  # a middle elevation shows the car best
+            sl = slice(e * V, (e + 1) * V)
+            plot_views = {"images": (x[sl].permute(0, 2, 3, 1).numpy() * 255.0 + 0.5).astype(np.uint8),
+                          "f_pose": X[sl, 0].numpy(), "azimuths": offsets.copy(), "mesh": name,
+                          "elevation": float(elev[e])}
+    if not names:
+        raise RenderError("every mesh failed to load; see the warnings above")
+    X = torch.cat(orbits)
+    az = np.concatenate(azimuths)
+    mesh_idx, elev_val = np.concatenate(mesh_of), np.concatenate(elev_of)
+    elev_index = np.concatenate([np.repeat(np.arange(E), V) for _ in names])
+    result = evaluate_orbits(X, az, np.concatenate(groups), reference_orbits=ref_orbits,
+                             reference_azimuths=np.full(E, float(reference_azimuth)),
+                             view_reference=elev_index, pairs=pairs, rng=rng)
+    rel, ab = result["relative"], result["absolute"]
+    first = rel["index"][:, 0]
+    rel.update(mesh=mesh_idx[first], elevation=elev_val[first])
+    ab.update(mesh=mesh_idx, elevation=elev_val)
+    info = renderer.info()
+    protocol = {
+        "meshes": names, "elevations": elev.tolist(), "views_per_orbit": V,
+        "azimuths": "uniform random in [0, 360)" if continuous else "grid k*360/views from a random start",
+        "pairs_per_orbit": pairs if pairs is not None else V * (V - 1) // 2,
+        "relative_pairs": int(rel["true"].size), "absolute_views": int(ab["true"].size),
+        "backgrounds": getattr(backgrounds, "source", None) or "black",
+        "reference": {"mesh": getattr(ref_mesh, "name", str(ref_mesh)), "azimuth": float(reference_azimuth),
+                      "background": "black", "elevation": "that of the view"},
+        "K": estimator.K, "image_size": size, "seed": int(seed),
+        "sign": "relative = theta_j - theta_i, counter-clockwise seen from above, (-180, 180]",
+        "renderer": {k: info.get(k) for k in ("backend", "device", "gl_renderer")},
+    }
+    reports = {"relative": rel.pop("reports"), "absolute": ab.pop("reports")}
+    return MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=plot_views)

@@ -1,0 +1,762 @@
+"""Pose differences from orbits (paper section 3.2) and the estimator that applies them to images.
+
+The orbit metric between a reference orbit ``X1`` and a test orbit ``X2`` (both ``(K, 2)``,
+element ``k`` the latent pose ``p^k f_pose``) is
+
+    M(delta) = sum_k < X1_k, p^delta X2_k >,      delta = 0, ..., K-1,
+
+and the *directed comparison* is ``delta* = argmax_delta M(delta)``.
+
+Sign convention
+---------------
+This project's latent group acts as ``f_pose(theta + d) = p f_pose(theta)`` with
+``p = R(d) = [[cos d, -sin d], [sin d, cos d]]``, ``d = 360 / K`` degrees, and ``theta`` the
+renderer's azimuth (the object's rotation about +z, counter-clockwise seen from above). If the
+test view is the reference view turned by ``theta_test - theta_ref = n d``, then
+``X2 = p^n X1`` and ``M(delta) = K |f|^2 cos((delta + n) d)``: the maximum lies at
+``delta* = -n (mod K)``, the shift that carries the test orbit back onto the reference. Hence
+every *difference* in this module is
+
+    difference(reference, test) = theta_test - theta_ref = -delta* * 360 / K,
+
+wrapped into ``(-180, 180]`` degrees: positive when the test object is turned
+counter-clockwise (seen from above) relative to the reference. The paper writes
+``theta_test = theta_ref + delta* d``, which is the same statement for a generator rotating the
+other way; ``delta*`` itself is reported exactly as the paper defines it.
+
+Sub-bin estimates
+-----------------
+``M`` is sampled every ``360 / K`` degrees. Because ``p^delta`` rotates every orbit element by
+the same angle, ``M(delta) = S_dot cos(delta d) + S_cross sin(delta d)`` exactly, for any two
+``(K, 2)`` sequences (not only for closed-form orbits): a sinusoid ``A cos(delta d - phi)``.
+The least-squares sinusoid through the ``K`` samples is given by their first discrete Fourier
+coefficient, whose phase ``phi`` places the peak at the continuous shift ``phi / d``; this is
+the ``"fourier"`` estimate (exact for a sinusoid, no bias). Parabolic interpolation through the
+peak and its two neighbours (``"parabolic"``) is the generic alternative; on an exactly sampled
+cosine at ``K = 36`` it is off by at most 0.005 degree.
+
+The paper's undirected *orbit metric* ``min{argmax M(delta), argmax M(-delta)}`` is
+:func:`orbit_distance`: the unsigned number of steps, in ``[0, K / 2]``.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from .model import OrbitNet, OrbitNetConfig, rotation
+
+__all__ = ["DEFAULT_MODEL", "ModelNotFoundError", "CheckpointError", "OrbitComparison",
+           "PoseEstimator", "wrap_degrees", "orbit_metric", "directed_comparison",
+           "orbit_distance", "fit_sinusoid", "parabolic_peak", "compare_orbits",
+           "prepare_images", "load_model"]
+
+#: Where the model shipped with the package lives (loaded by ``PoseEstimator.from_checkpoint()``).
+DEFAULT_MODEL = Path(__file__).resolve().parent / "models" / "default.pt"
+
+ArrayLike = Union[Tensor, np.ndarray, Sequence]
+ImageInput = Union[str, os.PathLike, np.ndarray, Tensor, Sequence[Any]]
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".webp"}
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be read as an :class:`~orbitnet.model.OrbitNet`."""
+
+
+class ModelNotFoundError(CheckpointError, FileNotFoundError):
+    """No checkpoint at the given path, or no model shipped with the package.
+
+    Both a :class:`RuntimeError` (through :class:`CheckpointError`) and a
+    :class:`FileNotFoundError`, so either may be caught.
+    """
+
+
+# --------------------------------------------------------------------------------------------
+# Angles
+# --------------------------------------------------------------------------------------------
+
+def wrap_degrees(angle):
+    """Wrap angles into ``(-180, 180]`` degrees.
+
+    Parameters
+    ----------
+    angle : float, ndarray or Tensor
+
+    Returns
+    -------
+    Same type as ``angle``; ``180`` stays ``180`` and ``-180`` becomes ``180``.
+    """
+    # The remainder of a tiny negative number rounds to 360, hence the final correction.
+    if isinstance(angle, Tensor):
+        out = 180.0 - torch.remainder(180.0 - angle, 360.0)
+        return torch.where(out <= -180.0, out + 360.0, out) + 0.0  # + 0.0: no -0.0
+    if isinstance(angle, np.ndarray):
+        out = 180.0 - np.mod(180.0 - angle, 360.0)
+        return np.where(out <= -180.0, out + 360.0, out) + 0.0
+    out = 180.0 - (180.0 - float(angle)) % 360.0
+    return out + 360.0 if out <= -180.0 else out + 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# The orbit metric
+# --------------------------------------------------------------------------------------------
+
+def _as_orbits(X: ArrayLike, name: str) -> Tensor:
+    t = X if isinstance(X, Tensor) else torch.as_tensor(np.asarray(X))
+    if not t.is_floating_point():
+        t = t.to(torch.get_default_dtype())
+    if t.dim() == 2:
+        t = t.unsqueeze(0)  # (1, K, 2)
+    if t.dim() != 3 or t.shape[-1] != 2 or t.shape[1] == 0:
+        raise ValueError(f"{name} must be orbits of shape (N, K, 2) or (K, 2), got {tuple(t.shape)}")
+    return t
+
+
+def _pair_orbits(X1: ArrayLike, X2: ArrayLike, K: Optional[int]) -> Tuple[Tensor, Tensor, int]:
+    a, b = _as_orbits(X1, "X1"), _as_orbits(X2, "X2")
+    if a.shape[1] != b.shape[1]:
+        raise ValueError(f"X1 and X2 must have the same orbit length, got {a.shape[1]} and {b.shape[1]}")
+    if a.shape[0] != b.shape[0]:
+        if a.shape[0] != 1 and b.shape[0] != 1:
+            raise ValueError(f"X1 and X2 must hold the same number of orbits (or one of them a "
+                             f"single orbit), got {a.shape[0]} and {b.shape[0]}")
+        n = max(a.shape[0], b.shape[0])
+        a, b = a.expand(n, -1, -1), b.expand(n, -1, -1)
+    length = a.shape[1]
+    if K is None:
+        K = length
+    elif isinstance(K, bool) or not isinstance(K, (int, np.integer)) or K != length:
+        raise ValueError(f"K must equal the orbit length {length}, got {K!r}")
+    dtype = torch.promote_types(a.dtype, b.dtype)
+    return a.to(dtype), b.to(device=a.device, dtype=dtype), int(K)
+
+
+def orbit_metric(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> Tensor:
+    """The orbit metric ``M(delta) = sum_k <X1_k, p^delta X2_k>`` for ``delta = 0..K-1``.
+
+    Parameters
+    ----------
+    X1 : Tensor or array, (N, K, 2) or (K, 2)
+        Reference orbits.
+    X2 : Tensor or array, (N, K, 2) or (K, 2)
+        Test orbits; a single orbit on either side is compared with every orbit on the other.
+    K : int, optional
+        Group order; must equal the orbit length (checked), which it defaults to.
+
+    Returns
+    -------
+    Tensor, (N, K)
+        ``M[n, delta]``, floating point (the promoted dtype of the inputs).
+    """
+    a, b, K = _pair_orbits(X1, X2, K)
+    p = rotation(torch.arange(K, device=a.device), K, dtype=a.dtype)  # (K, 2, 2): p^delta
+    return torch.einsum("nki,dij,nkj->nd", a, p, b)  # (N, K)
+
+
+def directed_comparison(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> Tensor:
+    """``delta* = argmax_delta M(delta)``: the paper's directed orbit comparison.
+
+    Returns
+    -------
+    Tensor, int64, (N,)
+        In ``[0, K)``. ``theta_test - theta_ref = -delta* * 360 / K`` (module docstring).
+    """
+    return orbit_metric(X1, X2, K).argmax(dim=1)
+
+
+def orbit_distance(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> Tensor:
+    """The paper's orbit metric ``min{argmax M(delta), argmax M(-delta)}``, in steps.
+
+    ``M(-delta)`` uses ``p^-delta``, so its argmax is ``(K - delta*) mod K``; the minimum is the
+    unsigned pose difference in orbit steps, without the left/right direction.
+
+    Returns
+    -------
+    Tensor, int64, (N,)
+        In ``[0, K // 2]``; multiply by ``360 / K`` for degrees.
+    """
+    K = _as_orbits(X1, "X1").shape[1] if K is None else K
+    d = directed_comparison(X1, X2, K)
+    return torch.minimum(d, torch.remainder(K - d, K))
+
+
+def fit_sinusoid(curve: ArrayLike) -> Tuple[Tensor, Tensor, Tensor]:
+    """Least-squares fit ``M(delta) = c + A cos(delta * 2 pi / K - phi)`` to K equally spaced samples.
+
+    On equally spaced samples the least-squares fit is given by the discrete Fourier
+    coefficients 0 and 1 (for ``K >= 3``).
+
+    Parameters
+    ----------
+    curve : Tensor or array, (N, K) or (K,)
+
+    Returns
+    -------
+    offset, amplitude, phase : Tensor, (N,) each
+        ``c``, ``A >= 0`` and ``phi`` in ``(-pi, pi]`` (radians); the fitted peak lies at
+        ``delta = phi * K / (2 pi)`` (mod K).
+    """
+    m = curve if isinstance(curve, Tensor) else torch.as_tensor(np.asarray(curve))
+    if not m.is_floating_point():
+        m = m.to(torch.get_default_dtype())
+    if m.dim() == 1:
+        m = m.unsqueeze(0)
+    if m.dim() != 2 or m.shape[1] < 3:
+        raise ValueError(f"curve must have shape (N, K) or (K,) with K >= 3 samples, got {tuple(m.shape)}")
+    K = m.shape[1]
+    w = torch.arange(K, device=m.device, dtype=m.dtype) * (2.0 * math.pi / K)  # (K,)
+    s = (m * torch.sin(w)).sum(1) * (2.0 / K)  # (N,): A sin(phi)
+    c = (m * torch.cos(w)).sum(1) * (2.0 / K)  # (N,): A cos(phi)
+    return m.mean(1), torch.hypot(s, c), torch.atan2(s, c)
+
+
+def parabolic_peak(curve: ArrayLike) -> Tensor:
+    """Continuous peak position of a cyclic curve: a parabola through the maximum and its neighbours.
+
+    Parameters
+    ----------
+    curve : Tensor or array, (N, K) or (K,)
+
+    Returns
+    -------
+    Tensor, (N,)
+        ``argmax + offset`` with ``offset`` in ``[-0.5, 0.5]`` (0 where the three samples are
+        flat), in samples; may be negative or exceed ``K - 1`` by less than 0.5.
+    """
+    m = curve if isinstance(curve, Tensor) else torch.as_tensor(np.asarray(curve))
+    if not m.is_floating_point():
+        m = m.to(torch.get_default_dtype())
+    if m.dim() == 1:
+        m = m.unsqueeze(0)
+    if m.dim() != 2 or m.shape[1] < 3:
+        raise ValueError(f"curve must have shape (N, K) or (K,) with K >= 3 samples, got {tuple(m.shape)}")
+    K = m.shape[1]
+    i = m.argmax(1, keepdim=True)  # (N, 1)
+    y0 = m.gather(1, i)
+    ym = m.gather(1, torch.remainder(i - 1, K))
+    yp = m.gather(1, torch.remainder(i + 1, K))
+    denom = ym - 2.0 * y0 + yp  # <= 0 at a maximum
+    safe = torch.where(denom < 0, denom, torch.ones_like(denom))
+    offset = torch.where(denom < 0, 0.5 * (ym - yp) / safe, torch.zeros_like(denom))
+    return (i.to(m.dtype) + offset.clamp(-0.5, 0.5)).squeeze(1)
+
+
+@dataclass
+class OrbitComparison:
+    """The comparison of N reference orbits with N test orbits.
+
+    Every angle is ``theta_test - theta_ref`` in degrees, counter-clockwise seen from above,
+    wrapped into ``(-180, 180]`` (see the module docstring for the sign).
+
+    Attributes
+    ----------
+    K : int
+        Orbit length.
+    curve : Tensor, (N, K)
+        The orbit metric ``M(delta)``.
+    delta : Tensor, int64, (N,)
+        ``delta* = argmax M``, the paper's directed comparison.
+    degrees : Tensor, (N,)
+        Bin estimate ``-delta* * 360 / K`` (a multiple of ``360 / K``).
+    degrees_fourier : Tensor, (N,)
+        Sub-bin estimate from the least-squares sinusoid through ``M``.
+    degrees_parabolic : Tensor, (N,)
+        Sub-bin estimate from a parabola through the peak of ``M``.
+    amplitude : Tensor, (N,)
+        Amplitude ``A`` of the fitted sinusoid: ``K |f1| |f2|`` for closed-form orbits; near 0
+        the direction is undetermined.
+    undirected_degrees : Tensor, (N,)
+        The paper's orbit metric ``min{argmax M(delta), argmax M(-delta)}`` in degrees, [0, 180].
+    """
+
+    K: int
+    curve: Tensor
+    delta: Tensor
+    degrees: Tensor
+    degrees_fourier: Tensor
+    degrees_parabolic: Tensor
+    amplitude: Tensor
+    undirected_degrees: Tensor
+
+    def __len__(self) -> int:
+        return int(self.delta.shape[0])
+
+    def estimate(self, method: str = "fourier") -> Tensor:
+        """The ``(N,)`` differences of one estimator: ``"bin"``, ``"fourier"`` or ``"parabolic"``."""
+        try:
+            return {"bin": self.degrees, "fourier": self.degrees_fourier,
+                    "parabolic": self.degrees_parabolic}[method]
+        except KeyError:
+            raise ValueError(f"method must be one of 'bin', 'fourier', 'parabolic', got {method!r}") from None
+
+
+METHODS = ("bin", "fourier", "parabolic")
+
+
+def compare_orbits(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> OrbitComparison:
+    """Directed comparison of reference orbits ``X1`` with test orbits ``X2``, all estimates at once.
+
+    Parameters
+    ----------
+    X1, X2 : Tensor or array, (N, K, 2) or (K, 2)
+        As in :func:`orbit_metric`.
+    K : int, optional
+
+    Returns
+    -------
+    OrbitComparison
+    """
+    curve = orbit_metric(X1, X2, K)  # (N, K)
+    K = curve.shape[1]
+    step = 360.0 / K
+    delta = curve.argmax(1)
+    degrees = wrap_degrees(-delta.to(curve.dtype) * step)
+    if K >= 3:
+        _, amplitude, phase = fit_sinusoid(curve)
+        fourier = wrap_degrees(-torch.rad2deg(phase))
+        parabolic = wrap_degrees(-parabolic_peak(curve) * step)
+    else:  # too few samples to fit anything: the bin estimate is all there is
+        amplitude = curve.abs().amax(1)
+        fourier = parabolic = degrees.clone()
+    undirected = torch.minimum(delta, torch.remainder(K - delta, K)).to(curve.dtype) * step
+    return OrbitComparison(K=K, curve=curve, delta=delta, degrees=degrees, degrees_fourier=fourier,
+                           degrees_parabolic=parabolic, amplitude=amplitude,
+                           undirected_degrees=undirected)
+
+
+# --------------------------------------------------------------------------------------------
+# Images in, model inputs out
+# --------------------------------------------------------------------------------------------
+
+def _read_image(path: Union[str, os.PathLike]) -> np.ndarray:
+    """An image file as uint8 (H, W, 3) or premultiplied (H, W, 4)."""
+    import io
+
+    from PIL import Image, UnidentifiedImageError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: no such image file")
+    try:
+        with Image.open(io.BytesIO(p.read_bytes())) as im:
+            if im.mode == "P":
+                im = im.convert("RGBA" if "transparency" in im.info else "RGB")
+            elif im.mode not in ("L", "LA", "RGB", "RGBA", "I", "I;16", "F"):
+                im = im.convert("RGB")
+            img = np.array(im)  # a copy numpy owns (asarray would be read-only)
+    except (UnidentifiedImageError, OSError, ValueError) as e:  # corrupt or unsupported: name the file
+        raise ValueError(f"{p}: cannot read image: {e}") from None
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    if img.ndim != 3 or img.shape[-1] not in (2, 3, 4):
+        raise ValueError(f"{p}: expected a grey, RGB or RGBA image, got shape {img.shape}")
+    if img.shape[-1] == 2:  # grey + alpha
+        img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
+    if img.dtype != np.uint8:
+        top = 65535.0 if img.dtype == np.uint16 else max(1e-12, float(img.max()))
+        img = (np.clip(img.astype(np.float64) / top, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    if img.shape[-1] == 4:  # files hold straight alpha (PNG): premultiply like the renderer
+        alpha = img[..., 3:].astype(np.uint16)
+        img = img.copy()
+        img[..., :3] = ((img[..., :3].astype(np.uint16) * alpha + 127) // 255).astype(np.uint8)
+    return img
+
+
+def _channels_last(shape: Tuple[int, ...]) -> bool:
+    last, first = shape[-1] in (3, 4), shape[-3] in (3, 4)
+    if last and not first:
+        return True
+    if first and not last:
+        return False
+    raise ValueError(f"cannot tell the colour axis of images of shape {shape}: use (..., H, W, 3|4) "
+                     "or (..., 3|4, H, W)")
+
+
+def _to_float_chw(x: ArrayLike, premultiplied: bool) -> Tuple[Tensor, Optional[Tensor]]:
+    """One array/tensor of images -> float (N, 3, H, W) in [0, 1] and alpha (N, 1, H, W) or None."""
+    if isinstance(x, Tensor):
+        t = x.detach().cpu()
+    else:
+        a = np.ascontiguousarray(x)
+        t = torch.from_numpy(a if a.flags.writeable else a.copy())
+    if t.dim() not in (3, 4):
+        raise ValueError(f"images must have shape (H, W, C), (N, H, W, C), (C, H, W) or (N, C, H, W), "
+                         f"got {tuple(t.shape)}")
+    if t.dim() == 3:
+        t = t.unsqueeze(0)
+    if _channels_last(tuple(t.shape)):
+        t = t.permute(0, 3, 1, 2)  # (N, C, H, W)
+    if t.dtype == torch.uint8:
+        t = t.float() / 255.0
+    elif t.is_floating_point():
+        t = t.float()
+        if t.numel() and (float(t.min()) < -1e-6 or float(t.max()) > 1.0 + 1e-6):
+            raise ValueError(f"float images must lie in [0, 1], got values in [{float(t.min()):g}, "
+                             f"{float(t.max()):g}] (pass uint8 images, or divide by 255)")
+        t = t.clamp(0.0, 1.0)
+    else:
+        raise ValueError(f"images must be uint8 or floating point, got {t.dtype}")
+    rgb, alpha = t[:, :3], (t[:, 3:4] if t.shape[1] == 4 else None)
+    if alpha is not None and not premultiplied:
+        rgb = rgb * alpha
+    return rgb, alpha
+
+
+def _fit_square(x: Tensor, size: int, fill: Tensor) -> Tensor:
+    """Resize (N, 3, H, W) so the longest side is ``size``, centre it on a ``fill`` square (paper 3.4)."""
+    h, w = x.shape[-2:]
+    if h == size and w == size:
+        return x
+    scale = size / max(h, w)
+    nh, nw = max(1, round(h * scale)), max(1, round(w * scale))
+    if scale < 1:
+        x = F.interpolate(x, size=(nh, nw), mode="area")
+    else:
+        x = F.interpolate(x, size=(nh, nw), mode="bilinear", align_corners=False)
+    out = fill.view(1, 3, 1, 1).expand(x.shape[0], 3, size, size).clone()
+    y0, x0 = (size - nh) // 2, (size - nw) // 2
+    out[:, :, y0:y0 + nh, x0:x0 + nw] = x.clamp(0.0, 1.0)
+    return out
+
+
+def _background(background) -> Tensor:
+    b = torch.as_tensor(np.asarray(background, dtype=np.float32)).flatten()
+    if b.numel() == 1:
+        b = b.expand(3)
+    if b.numel() != 3 or float(b.min()) < 0 or float(b.max()) > 255:
+        raise ValueError(f"background must be a grey level or an RGB triple within [0, 255], got {background!r}")
+    return b / 255.0
+
+
+def _is_single(x) -> bool:
+    """Whether an image argument is one image (a path, or an array without a batch axis)."""
+    if isinstance(x, (str, os.PathLike)):
+        return True
+    if isinstance(x, np.ndarray):
+        return x.ndim == 3
+    return isinstance(x, Tensor) and x.dim() == 3
+
+
+def prepare_images(images: ImageInput, size: int, background=0.0,
+                   premultiplied: bool = True) -> Tuple[Tensor, bool]:
+    """Turn images in any of the accepted forms into the model's input batch.
+
+    Parameters
+    ----------
+    images : path, array, tensor, or a sequence of them
+        * an image file (PNG, JPEG, ...; RGBA files hold straight alpha, as PNG requires);
+        * uint8 arrays or tensors ``(H, W, 3|4)`` / ``(N, H, W, 3|4)`` (the renderer's layout);
+        * float arrays or tensors in ``[0, 1]``, channels last ``(..., H, W, 3|4)`` or first
+          ``(..., 3|4, H, W)`` (the model's layout), told apart by where the 3 or 4 is;
+        * a list or tuple of any of these (each one image, or a batch), concatenated.
+    size : int
+        The model's image size. Other sizes are resized so the longest side is ``size`` and
+        centred on a square of the background colour, as the paper does with detection boxes.
+    background : float or (3,) sequence
+        Grey level or RGB in [0, 255] put behind transparent pixels of RGBA input (and used to
+        pad non-square images). Default 0, black: a render's premultiplied RGB is already the
+        view on black, the paper pads real photographs with zeros, and training inputs without a
+        photograph and all training targets are on black, so black is what the network has seen
+        around cars; a mid grey never occurs in training. Real photographs (RGB) are used as
+        they are.
+    premultiplied : bool
+        Whether RGBA arrays and tensors hold premultiplied colour, as
+        :meth:`orbitnet.render.Renderer.render_orbits` returns (default). Files are always read
+        as straight alpha and premultiplied on reading.
+
+    Returns
+    -------
+    x : Tensor, float32, (N, 3, size, size) in [0, 1]
+    single : bool
+        Whether ``images`` was one image (a path, or an array without a batch axis).
+    """
+    fill = _background(background)
+    single = False
+    if isinstance(images, (str, os.PathLike)):
+        items, single = [_read_image(images)], True
+    elif isinstance(images, (np.ndarray, Tensor)):
+        items, single = [images], _is_single(images)
+    elif isinstance(images, (list, tuple)):
+        if not images:
+            raise ValueError("images: the list is empty")
+        items = [_read_image(i) if isinstance(i, (str, os.PathLike)) else i for i in images]
+    else:
+        raise ValueError(f"images must be a path, an array, a tensor or a list of them, "
+                         f"got {type(images).__name__}")
+    out = []
+    for item in items:
+        rgb, alpha = _to_float_chw(item, premultiplied)  # (n, 3, h, w), (n, 1, h, w) or None
+        if alpha is not None:
+            rgb = rgb + (1.0 - alpha) * fill.view(1, 3, 1, 1)
+        out.append(_fit_square(rgb, size, fill))
+    return torch.cat(out).contiguous(), single
+
+
+# --------------------------------------------------------------------------------------------
+# Checkpoints
+# --------------------------------------------------------------------------------------------
+
+_STATE_KEYS = ("model", "model_state", "model_state_dict", "state_dict")
+_CONFIG_KEYS = ("model_config", "config", "orbitnet_config")
+
+
+def _no_model_message(path: Path, shipped: bool) -> str:
+    how = ("train one with `orbitnet train` (see `orbitnet train --help`) and pass its checkpoint "
+           "(--checkpoint CKPT on the command line, PoseEstimator.from_checkpoint(CKPT) in Python)")
+    if shipped:
+        return f"no model is shipped with this installation of orbitnet ({path} is missing): {how}"
+    return f"checkpoint {path} does not exist: {how}"
+
+
+def _read_checkpoint(p: Path, device) -> Any:
+    """The object stored in a checkpoint file, through :func:`orbitnet.train.load_checkpoint`
+    for training checkpoints, else (a model-only file) with ``torch.load``."""
+    try:
+        from .train import load_checkpoint
+    except ImportError:  # the trainer is optional for estimation
+        load_checkpoint = None
+    if load_checkpoint is not None:
+        try:
+            return load_checkpoint(p)
+        except ValueError as e:  # not a *training* checkpoint: perhaps a model-only file
+            first_error: Optional[Exception] = e
+    else:
+        first_error = None
+    try:
+        try:
+            return torch.load(p, map_location=device, weights_only=True)
+        except pickle.UnpicklingError:  # checkpoints are trusted files (see load_model)
+            return torch.load(p, map_location=device, weights_only=False)
+    except Exception as e:
+        raise CheckpointError(f"{p}: cannot read the checkpoint: {first_error or e}") from None
+
+
+def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, torch.device] = "cpu") -> OrbitNet:
+    """An :class:`~orbitnet.model.OrbitNet` from a checkpoint, in eval mode.
+
+    Reads the checkpoints that ``orbitnet train`` writes (:func:`orbitnet.train.load_checkpoint`:
+    a run folder means its ``last.pt``), and model-only files: a ``torch.save`` dict holding the
+    model's state dict (under ``model``, ``model_state``, ``model_state_dict`` or ``state_dict``)
+    and its :class:`~orbitnet.model.OrbitNetConfig` as a dict (under ``model_config`` or
+    ``config``). Prefixes left by DistributedDataParallel (``module.``) and ``torch.compile``
+    (``_orig_mod.``) are removed. Checkpoints are trusted files: one that holds more than
+    tensors and plain Python values (numpy random states, say) is unpickled in full.
+
+    Parameters
+    ----------
+    path : str or PathLike, optional
+        A checkpoint file or a training run folder. ``None``: the model shipped with the
+        package, :data:`DEFAULT_MODEL`.
+    device : str or torch.device
+
+    Raises
+    ------
+    ModelNotFoundError
+        When the file does not exist (the message says how to train a model).
+    CheckpointError
+        When the file is not a readable OrbitNet checkpoint.
+    """
+    shipped = path is None
+    p = DEFAULT_MODEL if shipped else Path(path)
+    if p.is_dir() and (p / "last.pt").is_file():
+        p = p / "last.pt"
+    if not p.is_file():
+        raise ModelNotFoundError(_no_model_message(p, shipped))
+    ckpt = _read_checkpoint(p, device)
+    if not isinstance(ckpt, dict):
+        raise CheckpointError(f"{p}: expected a checkpoint dict, got {type(ckpt).__name__}")
+    config = next((ckpt[k] for k in _CONFIG_KEYS if k in ckpt), None)
+    state = next((ckpt[k] for k in _STATE_KEYS if k in ckpt), None)
+    if not isinstance(config, (dict, OrbitNetConfig)) or not isinstance(state, dict):
+        raise CheckpointError(f"{p}: not an orbitnet checkpoint (needs a model state dict under one of "
+                              f"{list(_STATE_KEYS)} and the OrbitNetConfig under one of "
+                              f"{list(_CONFIG_KEYS)}; found keys {sorted(map(str, ckpt))})")
+    try:
+        cfg = config if isinstance(config, OrbitNetConfig) else OrbitNetConfig.from_dict(dict(config))
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{p}: bad model configuration: {e}") from None
+    clean = {}
+    for k, v in state.items():
+        for prefix in ("module.", "_orig_mod."):
+            while k.startswith(prefix):
+                k = k[len(prefix):]
+        clean[k] = v
+    model = OrbitNet(cfg)
+    try:
+        model.load_state_dict(clean)
+    except RuntimeError as e:
+        raise CheckpointError(f"{p}: the weights do not fit the saved configuration: {e}") from None
+    return model.to(device).eval()
+
+
+# --------------------------------------------------------------------------------------------
+# The estimator
+# --------------------------------------------------------------------------------------------
+
+class PoseEstimator:
+    """Pose differences between images, through the orbits a trained OrbitNet generates.
+
+    Parameters
+    ----------
+    model : OrbitNet
+        A trained orbit generator; only its encoder is used (:meth:`OrbitNet.generate_orbit`).
+    device : str or torch.device
+        Where the model runs.
+    background : float or (3,) sequence
+        Behind transparent pixels of RGBA input, see :func:`prepare_images` (default black).
+    batch_size : int
+        Images encoded per forward pass.
+
+    Examples
+    --------
+    >>> est = PoseEstimator.from_checkpoint("run/checkpoint.pt")
+    >>> est.difference("a.png", "b.png")            # theta_b - theta_a, degrees in (-180, 180]
+    >>> est.absolute("b.png", reference=("a.png", 30.0))   # theta_b in [0, 360)
+    """
+
+    def __init__(self, model: OrbitNet, device: Union[str, torch.device] = "cpu", background=0.0,
+                 batch_size: int = 256):
+        if not isinstance(model, OrbitNet):
+            raise ValueError(f"model must be an OrbitNet, got {type(model).__name__}")
+        if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
+        self.device = torch.device(device)
+        self.model = model.to(self.device).eval()
+        self.background = background
+        _background(background)  # validate now, not at the first image
+        self.batch_size = batch_size
+
+    @classmethod
+    def from_checkpoint(cls, path: Union[str, os.PathLike, None] = None,
+                        device: Union[str, torch.device] = "cpu", **kwargs) -> "PoseEstimator":
+        """An estimator from a training checkpoint; ``None`` loads the model shipped with the package.
+
+        Raises
+        ------
+        ModelNotFoundError
+            No such file (or no shipped model yet); the message says how to train one.
+        CheckpointError
+            An unreadable checkpoint.
+        """
+        return cls(load_model(path, device), device=device, **kwargs)
+
+    @property
+    def config(self) -> OrbitNetConfig:
+        return self.model.config
+
+    @property
+    def K(self) -> int:
+        """Orbit length of the model."""
+        return self.model.config.K
+
+    @property
+    def image_size(self) -> int:
+        return self.model.config.image_size
+
+    def prepare(self, images: ImageInput, premultiplied: bool = True) -> Tuple[Tensor, bool]:
+        """Images -> model input ``(N, 3, S, S)`` and whether it was a single image (:func:`prepare_images`)."""
+        return prepare_images(images, self.image_size, self.background, premultiplied)
+
+    @torch.no_grad()
+    def _f_pose(self, x: Tensor) -> Tensor:
+        out = []
+        for i in range(0, x.shape[0], self.batch_size):
+            _, f_pose = self.model.encode(x[i:i + self.batch_size].to(self.device))
+            out.append(f_pose.float().cpu())
+        return torch.cat(out)  # (N, 2)
+
+    def f_pose(self, images: ImageInput, premultiplied: bool = True) -> Tensor:
+        """Latent poses ``(N, 2)`` of the images (float32, CPU)."""
+        return self._f_pose(self.prepare(images, premultiplied)[0])
+
+    def orbits(self, images: ImageInput, premultiplied: bool = True) -> Tensor:
+        """The generated orbits of the images.
+
+        Parameters
+        ----------
+        images : see :func:`prepare_images`
+            uint8 ``(N, H, W, 3|4)``, float tensors, files, ...
+
+        Returns
+        -------
+        Tensor, float32, (N, K, 2)
+            Element ``k`` is ``p^k f_pose(image)`` (CPU).
+        """
+        x, _ = self.prepare(images, premultiplied)
+        out = []
+        with torch.no_grad():
+            for i in range(0, x.shape[0], self.batch_size):
+                X = self.model.generate_orbit(x[i:i + self.batch_size].to(self.device))  # (n, K, 2)
+                out.append(X.float().cpu())
+        return torch.cat(out)  # (N, K, 2)
+
+    def compare(self, a: ImageInput, b: ImageInput) -> OrbitComparison:
+        """The full comparison of reference images ``a`` with test images ``b`` (``theta_b - theta_a``).
+
+        ``a`` and ``b`` hold the same number of images, or one of them a single image.
+        """
+        return compare_orbits(self.orbits(a), self.orbits(b), self.K)
+
+    @staticmethod
+    def _single(a: ImageInput, b: ImageInput) -> bool:
+        return _is_single(a) and _is_single(b)
+
+    def difference(self, a: ImageInput, b: ImageInput, method: str = "fourier"):
+        """Signed pose difference ``theta_b - theta_a`` in degrees, in ``(-180, 180]``.
+
+        Positive when ``b``'s object is turned counter-clockwise (seen from above) from ``a``'s.
+
+        Parameters
+        ----------
+        a, b : images (see :func:`prepare_images`)
+            Reference and test; one single image may face a batch.
+        method : {"fourier", "bin", "parabolic"}
+            ``"bin"`` is the paper's estimate (a multiple of ``360 / K``); ``"fourier"`` (default)
+            the sub-bin peak of the least-squares sinusoid through the orbit metric;
+            ``"parabolic"`` parabolic interpolation of its peak.
+
+        Returns
+        -------
+        float for two single images, else ndarray (N,)
+        """
+        d = self.compare(a, b).estimate(method).numpy().astype(np.float64)
+        return float(d[0]) if self._single(a, b) else d
+
+    def absolute(self, image: ImageInput, reference: Tuple[ImageInput, float], method: str = "fourier"):
+        """Absolute azimuth gauged against a reference view of known azimuth (paper section 3.5).
+
+        Parameters
+        ----------
+        image : images
+        reference : (ref_image, ref_theta)
+            A view (typically synthetic) and its azimuth in degrees.
+        method : as in :meth:`difference`
+
+        Returns
+        -------
+        float for a single image, else ndarray (N,)
+            ``(ref_theta + difference(ref_image, image)) mod 360``, in ``[0, 360)``.
+        """
+        try:
+            ref_image, ref_theta = reference
+            ref_theta = float(ref_theta)
+        except (TypeError, ValueError):
+            raise ValueError("reference must be a pair (ref_image, ref_theta in degrees)") from None
+        d = self.compare(ref_image, image).estimate(method).numpy().astype(np.float64)
+        theta = np.mod(ref_theta + d, 360.0)
+        theta = np.where(theta >= 360.0, theta - 360.0, theta)
+        return float(theta[0]) if self._single(ref_image, image) else theta
+
+    def metric_curve(self, a: ImageInput, b: ImageInput) -> np.ndarray:
+        """The orbit metric ``M(delta)``, ``delta = 0..K-1``: ``(K,)`` for two images, else ``(N, K)``."""
+        curve = self.compare(a, b).curve.numpy()
+        return curve[0] if self._single(a, b) else curve
