@@ -171,7 +171,7 @@ PYBIND11_MODULE(_render, m) {
         .def("render_orbits",
              [](Renderer& r, const std::vector<uint32_t>& meshes, carray<float> elevations, carray<float> offsets,
                 py::object starts, py::dict lighting, float distance, float fov, uint64_t seed,
-                py::array out) {
+                bool cull_backfaces, py::array out) {
                  OrbitRequest q;
                  q.meshes = meshes;
                  require(elevations.ndim() == 1 || elevations.ndim() == 2, "elevations must be 1-D (E,) or 2-D (B, E)");
@@ -197,6 +197,7 @@ PYBIND11_MODULE(_render, m) {
                  q.camera.distance = distance;
                  q.camera.fov = fov;
                  q.seed = seed;
+                 q.cull_backfaces = cull_backfaces;
                  require(out.dtype().is(py::dtype::of<uint8_t>()), "out must be a uint8 array");
                  require(out.flags() & py::array::c_style, "out must be C-contiguous");
                  require(out.writeable(), "out must be writeable");
@@ -206,7 +207,7 @@ PYBIND11_MODULE(_render, m) {
                  r.render_orbits(q, data, bytes);
              },
              py::arg("meshes"), py::arg("elevations"), py::arg("offsets"), py::arg("starts"), py::arg("lighting"),
-             py::arg("distance"), py::arg("fov"), py::arg("seed"), py::arg("out"))
+             py::arg("distance"), py::arg("fov"), py::arg("seed"), py::arg("cull_backfaces"), py::arg("out"))
         .def("info",
              [](const Renderer& r) {
                  const ContextInfo& c = r.context_info();

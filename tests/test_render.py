@@ -365,3 +365,17 @@ def test_require_hardware_on_a_software_rasteriser():
     else:
         with pytest.raises(RenderError, match="hardware rendering was required but the context renders with llvmpipe"):
             Renderer(size=16, require_hardware=True)
+
+
+def test_backface_culling_leaves_closed_meshes_unchanged(renderer):
+    refs = [renderer.add(meshes.procedural_car(s)) for s in range(3)] + [renderer.add(meshes.cube())]
+    kw = dict(azimuths=8, elevations=[-10, 20, 50])
+    both = renderer.render_orbits(refs, **kw)
+    culled = renderer.render_orbits(refs, cull_backfaces=True, **kw)
+    assert np.array_equal(both, culled)
+    # An open surface seen from behind disappears: culling really culls.
+    quad = renderer.add(meshes.textured_quad())
+    front, back = renderer.render_orbits([quad], azimuths=[0.0, 180.0], elevations=[0], cull_backfaces=True)[0, 0]
+    assert coverage(front) > 50 and coverage(back) == 0
+    for m in refs + [quad]:
+        renderer.unload(m)

@@ -725,6 +725,14 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
         gl.UseProgram(d.program);
         gl.BindVertexArray(d.vao);
         gl.Enable(GL_DEPTH_TEST);
+        if (r.cull_backfaces) {
+            // Views are drawn upside down, which turns counter-clockwise (front) faces clockwise
+            // on screen: culling GL_FRONT there drops the meshes' back faces.
+            gl.Enable(GL_CULL_FACE);
+            gl.CullFace(GL_FRONT);
+        } else {
+            gl.Disable(GL_CULL_FACE);
+        }
         gl.BindFramebuffer(GL_FRAMEBUFFER, d.drawn.fbo);
         gl.Viewport(0, 0, d.drawn.tile, d.drawn.tile);
         gl.MultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr, GLsizei(commands.size()), 0);

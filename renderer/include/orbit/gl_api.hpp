@@ -25,6 +25,7 @@ namespace orbit {
     X(void, ClearDepth, (GLdouble d))                                                             \
     X(void, Clear, (GLbitfield mask))                                                             \
     X(void, DepthFunc, (GLenum func))                                                             \
+    X(void, CullFace, (GLenum mode))                                                              \
     X(void, PixelStorei, (GLenum pname, GLint param))                                             \
     X(void, ReadPixels, (GLint x, GLint y, GLsizei w, GLsizei h, GLenum f, GLenum t, void* p))    \
     X(void, GenFramebuffers, (GLsizei n, GLuint* ids))                                            \

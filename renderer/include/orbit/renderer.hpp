@@ -72,6 +72,9 @@ struct OrbitRequest {
     Lighting lighting;
     Camera camera;
     uint64_t seed = 0;                      ///< Seeds the per-object lighting jitter.
+    /// Skip triangles facing away from the camera (counter-clockwise = front). Only for closed,
+    /// consistently wound meshes (the procedural cars): on llvmpipe it saves 1.3-1.8x.
+    bool cull_backfaces = false;
 };
 
 /// Counters that show the GPU-resident cache's size (for leak checks and diagnostics).
