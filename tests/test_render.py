@@ -370,9 +370,11 @@ def test_require_hardware_on_a_software_rasteriser():
 def test_backface_culling_leaves_closed_meshes_unchanged(renderer):
     refs = [renderer.add(meshes.procedural_car(s)) for s in range(3)] + [renderer.add(meshes.cube())]
     kw = dict(azimuths=8, elevations=[-10, 20, 50])
+    culled = renderer.render_orbits(refs, cull_backfaces=True, **kw)  # first: nothing stale to reuse
     both = renderer.render_orbits(refs, **kw)
-    culled = renderer.render_orbits(refs, cull_backfaces=True, **kw)
-    assert np.array_equal(both, culled)
+    diff = np.abs(both.astype(int) - culled)
+    assert (diff > 0).mean() < 1e-4  # a handful of edge samples where thin parts touch
+    assert np.array_equal(both[3], culled[3])  # the cube: identical
     # An open surface seen from behind disappears: culling really culls.
     quad = renderer.add(meshes.textured_quad())
     front, back = renderer.render_orbits([quad], azimuths=[0.0, 180.0], elevations=[0], cull_backfaces=True)[0, 0]

@@ -739,6 +739,7 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
         if (d.supersample > 1) {
             // Box-filter every layer down in one instanced draw (instance = layer).
             gl.Disable(GL_DEPTH_TEST);
+            gl.Disable(GL_CULL_FACE);  // the full-screen triangle must cover every output pixel
             gl.UseProgram(d.downsample);
             gl.BindVertexArray(d.dummy_vao);
             gl.ActiveTexture(GL_TEXTURE3);
