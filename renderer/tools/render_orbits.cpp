@@ -53,6 +53,7 @@ options:
   --max-memory MB        memory limit of each import (default 4096; 0 = none)
   --import-helper PATH   the orbit_import executable (default: next to this one)
   --include-lods         also render TORCS NAME-lodN.acc files
+  --cull-backfaces       skip back faces (closed, consistently wound meshes only)
   -q, --quiet            no progress output
   --info                 print the GL backend and renderer in use, then exit
   -h, --help             show this help
@@ -70,7 +71,7 @@ struct Options {
     std::string backend = "auto", up = "auto", forward = "auto", helper;
     double timeout = 60;
     int max_memory = 4096;
-    bool include_lods = false, quiet = false, info = false;
+    bool include_lods = false, quiet = false, info = false, cull = false;
     std::vector<std::string> inputs;
 };
 
@@ -141,6 +142,7 @@ Options parse(int argc, char** argv) {
         else if (a == "--max-memory") o.max_memory = parse_int(value(), a);
         else if (a == "--import-helper") o.helper = value();
         else if (a == "--include-lods") o.include_lods = true;
+        else if (a == "--cull-backfaces") o.cull = true;
         else if (a == "-q" || a == "--quiet") o.quiet = true;
         else if (a == "--info") o.info = true;
         else if (!a.empty() && a[0] == '-' && a != "-") usage_error("unknown option " + a);
@@ -349,6 +351,7 @@ int main(int argc, char** argv) {
                 req.start_azimuths.assign(handles.size(), o.start_azimuth);
                 req.camera.distance = o.distance;
                 req.camera.fov = o.fov;
+                req.cull_backfaces = o.cull;
                 std::vector<uint8_t> pixels(renderer.output_size(req));
                 renderer.render_orbits(req, pixels.data(), pixels.size());
                 for (size_t b = 0; b < handles.size(); ++b) {
