@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import textwrap
 import time
 import warnings
 from pathlib import Path
@@ -152,6 +153,187 @@ def _cmd_data_torcs(args) -> int:
     return 0
 
 
+def _cmd_train(args) -> int:
+    # Lazy: the other commands do not pay for importing torch, and the CLI loads without
+    # orbitnet.data, which Trainer imports only to build its data sources.
+    from .train import TrainConfig, Trainer, checkpoint_path
+
+    given = {k: v for k, v in vars(args).items() if k in _TRAIN_FIELDS and v is not None}
+    if args.no_progress:
+        given["progress"] = False
+    if args.no_tensorboard:
+        given["tensorboard"] = False
+    if args.no_plots:
+        given["plots"] = False
+    if args.resume is not None:
+        if args.out is not None:
+            raise ValueError("--out and --resume exclude each other: a resumed run continues "
+                             "in its own folder")
+        checkpoint_path(args.resume)  # a clear error for a wrong folder, before any set-up
+        if args.live_render:
+            given["dataset"] = None
+        trainer = Trainer.from_checkpoint(args.resume, **given)
+    else:
+        if given.get("real") is not None and "stage" not in given and "stage2_start" not in given:
+            given["stage"] = 2  # --real alone: stage 2 from the start
+        config = TrainConfig(**given)
+        if (Path(config.out) / "last.pt").exists():
+            raise ValueError(f"{config.out!r} already holds a run (last.pt): continue it with "
+                             f"--resume {config.out}, or choose another --out")
+        trainer = Trainer(config)
+    main_rank = trainer.dist.is_main
+    cfg, mcfg = trainer.config, trainer.model.config
+    if main_rank:
+        source = (f"static dataset {cfg.dataset}" if cfg.dataset else
+                  f"live rendering of {cfg.meshes or 'the built-in procedural cars'}")
+        views = mcfg.decode_views or mcfg.K
+        print(f"orbitnet train: {source}; {trainer.dist.world_size} process(es) on "
+              f"{trainer.device}; network {list(mcfg.conv_widths)} decoding {views} of "
+              f"{mcfg.K} views; step {trainer.step} -> {cfg.steps}; run folder {cfg.out}",
+              file=sys.stderr)
+        if cfg.workers == 0 and hasattr(trainer.data, "renderer_info"):
+            # Only without workers: a GL library initialised here before the workers fork
+            # would be unusable in them.
+            info = trainer.data.renderer_info()
+            print(f"renderer: {info['backend']} {info.get('device') or ''} | "
+                  f"{info['gl_renderer']}", file=sys.stderr)
+    try:
+        result = trainer.fit()
+    finally:
+        import torch.distributed as dist
+
+        if dist.is_available() and dist.is_initialized():
+            dist.destroy_process_group()
+    if main_rank:
+        if result.stopped_by is not None:
+            where = f"; checkpoint {result.checkpoint}" if result.checkpoint else ""
+            print(f"orbitnet: stopped by {result.stopped_by} at step {result.step}{where}; "
+                  f"continue with: orbitnet train --resume {cfg.out}", file=sys.stderr)
+        elif result.checkpoint is None:
+            print(f"orbitnet: the run in {cfg.out} is already at step {result.step} of "
+                  f"{cfg.steps}: give a larger --steps to train further", file=sys.stderr)
+        else:
+            print(f"orbitnet: trained to step {result.step}; checkpoint {result.checkpoint}, "
+                  f"metrics {Path(cfg.out) / 'metrics.csv'}, plots {Path(cfg.out) / 'plots'}",
+                  file=sys.stderr)
+    return result.exit_code
+
+
+#: Options of `orbitnet train` that are TrainConfig fields of the same name.
+_TRAIN_FIELDS = {"steps", "batch_size", "preset", "lr", "stage", "stage2_start", "meshes",
+                 "dataset", "backgrounds", "real", "elevations", "workers", "seed", "log_every",
+                 "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device"}
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return value
+
+
+#: Defaults of `orbitnet train` shown in --help: those of orbitnet.train.TrainConfig, repeated
+#: here so that building the parser does not import torch (a test keeps them equal).
+TRAIN_HELP_DEFAULTS = {"steps": 15000, "batch_size": 16, "lr": 1e-4, "workers": 2, "seed": 0,
+                       "log_every": 50, "sample_every": 1000, "checkpoint_every": 1000,
+                       "keep_checkpoints": 3, "out": "runs/orbitnet"}
+
+
+def _add_train_parser(sub) -> None:
+    d = TRAIN_HELP_DEFAULTS
+    p = sub.add_parser(
+        "train", help="train the orbit generator on live-rendered (or static) orbits",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=textwrap.fill(
+            "Train the orbit generator (paper section 3.3): RMSProp, learning rate decayed "
+            "x0.95 every 10k steps, loss weights (100, 1, 3) in stage 1 and (100, 1, 5) in "
+            "stage 2. Writes RUN_DIR/last.pt and periodic step_XXXXXXX.pt checkpoints, "
+            "metrics.csv, TensorBoard events (tb/) and plots/ (loss curves; input / target / "
+            "reconstruction sheets). Ctrl-C or SIGTERM finishes the step, saves a checkpoint "
+            "and exits with status 130 / 143.", 88),
+        epilog="examples:\n"
+               "  orbitnet train --live-render --steps 15000 --out runs/cars\n"
+               "  orbitnet train --resume runs/cars --steps 30000\n"
+               "  orbitnet train --resume runs/cars --real photos/ --steps 40000   "
+               "(stage 2 from where the run stands)\n"
+               "  torchrun --nproc_per_node=2 -m orbitnet train --live-render --out runs/ddp\n"
+               "\nUnder torchrun every process renders its own pairs: --batch-size is per "
+               "process.")
+    g = p.add_argument_group("data")
+    src = g.add_mutually_exclusive_group()
+    src.add_argument("--live-render", action="store_true",
+                     help="render training pairs on demand (the default source)")
+    src.add_argument("--dataset", metavar="DIR",
+                     help="train on a static render_orbits output folder instead")
+    g.add_argument("--meshes", metavar="DIR",
+                   help="folder of car meshes to render, any format assimp reads; ShapeNetCore "
+                        "layouts are recognised (default: built-in procedural cars)")
+    g.add_argument("--backgrounds", metavar="DIR",
+                   help="photographs composited behind the inputs (default: the photos "
+                        "bundled with scikit-image)")
+    g.add_argument("--real", metavar="DIR",
+                   help="real labelled images for stage 2's latent constraints; alone it "
+                        "trains in stage 2 from the start, with --resume from the checkpoint")
+    g.add_argument("--elevations", type=_parse_elevations, metavar="LIST",
+                   help="camera elevations of live-rendered pairs, START:STOP[:STEP] or a "
+                        "comma list (default: -10:50:10)")
+    g.add_argument("--workers", type=_non_negative_int, metavar="W",
+                   help=f"DataLoader worker processes per rank (default: {d['workers']})")
+    g = p.add_argument_group("training")
+    g.add_argument("--preset", choices=["auto", "paper", "cpu"],
+                   help="network: 'paper' (decodes all 36 views), 'cpu' (narrower, 8 random "
+                        "views a step); auto = paper on CUDA, cpu otherwise (default: auto)")
+    g.add_argument("--steps", type=_positive_int, metavar="N",
+                   help=f"total training steps of the run (default: {d['steps']})")
+    g.add_argument("--batch-size", type=_positive_int, metavar="B",
+                   help=f"pairs per step and process (default: {d['batch_size']})")
+    g.add_argument("--lr", type=float, help=f"initial learning rate (default: {d['lr']:g})")
+    g.add_argument("--stage", type=int, choices=[1, 2],
+                   help="training stage at step 0 (default: 1, or 2 with --real)")
+    g.add_argument("--stage2-start", type=_non_negative_int, metavar="STEP",
+                   help="switch from stage 1 to stage 2 at this step (default: never)")
+    g.add_argument("--seed", type=_non_negative_int, metavar="S",
+                   help=f"random seed (default: {d['seed']})")
+    g.add_argument("--device", metavar="DEV",
+                   help="auto, cpu, cuda or cuda:N (default: auto = CUDA when present)")
+    g = p.add_argument_group("run folder")
+    g.add_argument("--out", metavar="RUN_DIR",
+                   help=f"folder for checkpoints, logs and plots (default: {d['out']})")
+    g.add_argument("--resume", metavar="RUN_DIR",
+                   help="continue the run in RUN_DIR (or from a checkpoint file) exactly where "
+                        "it stopped; --steps, --workers, --real, --stage2-start and the logging "
+                        "periods may change, the rest is the run's")
+    g.add_argument("--log-every", type=_non_negative_int, metavar="N",
+                   help=f"steps per metrics.csv / TensorBoard row (default: {d['log_every']})")
+    g.add_argument("--sample-every", type=_non_negative_int, metavar="N",
+                   help=f"steps between plot refreshes, 0 = only at the end "
+                        f"(default: {d['sample_every']})")
+    g.add_argument("--checkpoint-every", type=_non_negative_int, metavar="N",
+                   help=f"steps between checkpoints, 0 = only at the end "
+                        f"(default: {d['checkpoint_every']})")
+    g.add_argument("--keep-checkpoints", type=_non_negative_int, metavar="N",
+                   help=f"periodic step_XXXXXXX.pt files kept besides last.pt "
+                        f"(default: {d['keep_checkpoints']})")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
+    g.add_argument("--no-tensorboard", action="store_true",
+                   help="CSV logs only, no TensorBoard event files")
+    g.add_argument("--no-plots", action="store_true", help="no PNG plots")
+    p.set_defaults(func=_cmd_train)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orbitnet",
@@ -194,6 +376,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("dest", metavar="DIR")
     t.add_argument("--deb", help="an already downloaded torcs-data_*.deb")
     t.set_defaults(func=_cmd_data_torcs)
+
+    _add_train_parser(sub)
     return parser
 
 

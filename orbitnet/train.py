@@ -1,0 +1,1138 @@
+"""Training of the orbit generator (paper section 3.3).
+
+One training step takes a batch of pairs (:class:`orbitnet.batch.OrbitBatch`), runs both branches
+of :class:`orbitnet.model.OrbitNet` and minimises
+``beta1 * L_recon + beta2 * L_radius + beta3 * L_pair`` (:class:`orbitnet.losses.OrbitLoss`)
+with RMSProp. Choices where the paper is silent or loose, written down here:
+
+* **Optimiser.** RMSProp, learning rate ``1e-4``, torch's defaults for the rest (smoothing
+  ``alpha = 0.99``, ``eps = 1e-8``, no momentum); the paper names only the optimiser and the rate.
+  The rate decays by ``gamma = 0.95`` every 10,000 iterations as a staircase
+  (``StepLR(step_size=10000, gamma=0.95)`` stepped once per iteration), which is what
+  "decays exponentially with gamma = 0.95 every 10k iterations" describes.
+* **Stages.** Stage 1 trains on rendered pairs with weights (100, 1, 3). Stage 2 uses weights
+  (100, 1, 5) and, when real labelled images are given, adds a second forward pass on a batch of
+  real pairs that feeds only the latent constraints (``decode=False``: the real images have no
+  target orbits): ``L = L_synthetic + beta2 * L_radius(real) + beta3 * L_pair(real)``, one
+  backward pass for both. A run starts in ``stage`` and switches to stage 2 at
+  ``stage2_start`` if that is set.
+* **Batch size** is per process: under ``torchrun`` each of the ``W`` ranks draws its own
+  ``batch_size`` pairs (its own renderer and data stream, seeded by rank), so a step sees
+  ``W * batch_size`` pairs and DistributedDataParallel averages the gradients.
+  *Samples* in samples/s are pairs.
+
+Checkpoints (``RUN_DIR/last.pt``, ``RUN_DIR/step_XXXXXXX.pt``) are written atomically and hold
+everything needed to continue a run exactly: model, optimiser, schedule, step, both
+configurations, the RNG states of every rank (torch, CUDA, numpy, Python) and of each data source
+that exposes ``state_dict()`` / ``load_state_dict()``, and the metrics history. Logs go to
+``RUN_DIR/metrics.csv`` (one row per ``log_every`` steps) and TensorBoard event files in
+``RUN_DIR/tb`` when ``torch.utils.tensorboard`` imports; plots to ``RUN_DIR/plots``.
+"""
+from __future__ import annotations
+
+import csv
+import functools
+import math
+import os
+import pickle
+import random
+import signal
+import sys
+import threading
+import time
+import warnings
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any, Dict, Iterable, Iterator, List, Optional, Tuple, Union
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from ._version import __version__
+from .batch import OrbitBatch
+from .losses import OrbitLoss
+from .model import OrbitNet, OrbitNetConfig, OrbitNetOutput
+
+__all__ = [
+    "TrainConfig",
+    "Trainer",
+    "TrainResult",
+    "DistInfo",
+    "init_distributed",
+    "resolve_device",
+    "make_data",
+    "make_real_data",
+    "checkpoint_path",
+    "load_checkpoint",
+    "save_checkpoint_atomic",
+    "plot_losses",
+    "plot_samples",
+    "CHECKPOINT_FORMAT",
+    "RESUME_OVERRIDABLE",
+]
+
+#: Elevations of the paper's training renders, degrees.
+PAPER_ELEVATIONS: Tuple[float, ...] = (-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0)
+#: Identifies a checkpoint written by this module (and its layout version).
+CHECKPOINT_FORMAT = "orbitnet-train-checkpoint/1"
+#: Metric columns of ``metrics.csv``, in order.
+METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "real_total",
+                  "real_radius", "real_pair", "samples_per_s", "data_wait", "elapsed_s")
+#: Fields of a :class:`TrainConfig` that ``--resume`` may change; the others are the run's.
+RESUME_OVERRIDABLE = frozenset({
+    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers",
+    "log_every", "sample_every", "checkpoint_every", "keep_checkpoints", "device", "progress",
+    "tensorboard", "plots"})
+
+
+# --------------------------------------------------------------------------------------
+# Configuration
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class TrainConfig:
+    """Settings of a training run; saved inside every checkpoint beside the model's config.
+
+    Parameters
+    ----------
+    steps : int
+        Iterations to train for, counted from the start of the run (a resumed run continues to
+        the same total).
+    batch_size : int
+        Pairs per step and process.
+    preset : {"auto", "paper", "cpu"}
+        Network preset (:meth:`orbitnet.model.OrbitNetConfig.preset`); ``"auto"`` is
+        ``"paper"`` on CUDA and ``"cpu"`` otherwise. Ignored when the trainer is given a model
+        configuration.
+    lr, lr_decay, lr_decay_every : float, float, int
+        RMSProp learning rate, multiplied by ``lr_decay`` every ``lr_decay_every`` iterations.
+    rmsprop_alpha, rmsprop_eps : float
+        RMSProp's smoothing constant and epsilon (torch's defaults).
+    stage : {1, 2}
+        Training stage at step 0 (loss weights (100, 1, 3) or (100, 1, 5)).
+    stage2_start : int or None
+        Step at which a run that starts in stage 1 switches to stage 2; ``None``: never.
+    meshes : str or None
+        Folder of meshes for live rendering (``None``: the built-in procedural cars).
+    dataset : str or None
+        A ``render_orbits`` output folder: train on that static dataset instead of rendering.
+    backgrounds : str or None
+        Folder of photographs composited behind the inputs (``None``: the data source's default).
+    real : str or None
+        Real labelled images for stage 2's latent constraints.
+    elevations : tuple of float
+        Camera elevations of live-rendered pairs, degrees (the paper's -10, 0, ..., 50).
+    workers : int
+        DataLoader worker processes per rank (0: render in the training process).
+    seed : int
+        Seeds the model's initialisation, every RNG and the data streams (per rank).
+    log_every, sample_every, checkpoint_every : int
+        Period in steps of a ``metrics.csv`` row, of the plots, and of a checkpoint (0: only at
+        the end of the run).
+    keep_checkpoints : int
+        Periodic ``step_XXXXXXX.pt`` files kept besides ``last.pt`` (the newest ones).
+    out : str
+        Run folder (checkpoints, logs, plots).
+    device : str
+        ``"auto"`` (CUDA when present), ``"cpu"``, ``"cuda"`` or ``"cuda:N"``.
+    progress : bool
+        Show a progress bar (rank 0 only).
+    tensorboard : bool
+        Also write TensorBoard event files when ``torch.utils.tensorboard`` imports.
+    plots : bool
+        Write the PNG plots (every ``sample_every`` steps and at the end).
+    """
+
+    steps: int = 15000
+    batch_size: int = 16
+    preset: str = "auto"
+    lr: float = 1e-4
+    lr_decay: float = 0.95
+    lr_decay_every: int = 10000
+    rmsprop_alpha: float = 0.99
+    rmsprop_eps: float = 1e-8
+    stage: int = 1
+    stage2_start: Optional[int] = None
+    meshes: Optional[str] = None
+    dataset: Optional[str] = None
+    backgrounds: Optional[str] = None
+    real: Optional[str] = None
+    elevations: Tuple[float, ...] = PAPER_ELEVATIONS
+    workers: int = 2
+    seed: int = 0
+    log_every: int = 50
+    sample_every: int = 1000
+    checkpoint_every: int = 1000
+    keep_checkpoints: int = 3
+    out: str = "runs/orbitnet"
+    device: str = "auto"
+    progress: bool = True
+    tensorboard: bool = True
+    plots: bool = True
+
+    def __post_init__(self) -> None:
+        self.elevations = tuple(float(e) for e in self.elevations)
+        for name in ("meshes", "dataset", "backgrounds", "real", "out"):
+            value = getattr(self, name)
+            if isinstance(value, os.PathLike):
+                setattr(self, name, os.fspath(value))
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first field that breaks its contract."""
+        def integer(name: str, low: int) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+
+        integer("steps", 1)
+        integer("batch_size", 1)
+        integer("lr_decay_every", 1)
+        integer("workers", 0)
+        integer("seed", 0)
+        for name in ("log_every", "sample_every", "checkpoint_every"):
+            integer(name, 0)
+        integer("keep_checkpoints", 0)
+        if self.preset not in ("auto", "paper", "cpu"):
+            raise ValueError(f"preset must be 'auto', 'paper' or 'cpu', got {self.preset!r}")
+        for name, low_open in (("lr", 0.0), ("rmsprop_eps", 0.0)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not v > low_open \
+                    or not math.isfinite(v):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        for name in ("lr_decay", "rmsprop_alpha"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not 0.0 < v <= 1.0:
+                raise ValueError(f"{name} must be within (0, 1], got {v!r}")
+        if self.stage not in (1, 2) or isinstance(self.stage, bool):
+            raise ValueError(f"stage must be 1 or 2, got {self.stage!r}")
+        if self.stage2_start is not None:
+            integer("stage2_start", 0)
+            if self.stage == 2:
+                raise ValueError("stage2_start applies to a run that starts in stage 1, "
+                                 "but stage is 2")
+        if self.real is not None and self.stage == 1 and self.stage2_start is None:
+            raise ValueError("real images feed stage 2 only: also give stage 2 (--stage 2) or "
+                             "the step to switch at (--stage2-start STEP)")
+        if self.dataset is not None and self.meshes is not None:
+            raise ValueError("meshes applies to live rendering, but a static dataset was given "
+                             "(--meshes and --dataset exclude each other)")
+        if not self.elevations or any(not -90.0 <= e <= 90.0 for e in self.elevations):
+            raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, "
+                             f"got {list(self.elevations)}")
+        for name in ("meshes", "dataset", "backgrounds", "real"):
+            v = getattr(self, name)
+            if v is not None and not Path(v).is_dir():
+                raise ValueError(f"{name} must be an existing folder, got {v!r}")
+        if not isinstance(self.out, str) or not self.out:
+            raise ValueError(f"out must be a folder path, got {self.out!r}")
+        resolve_device(self.device)  # raises for bad or unavailable devices
+
+    def stage_at(self, step: int) -> int:
+        """The training stage in force at ``step`` (0-based iteration index)."""
+        if self.stage2_start is not None and step >= self.stage2_start:
+            return 2
+        return self.stage
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain-Python dict (lists for tuples), for checkpoints and JSON."""
+        d = asdict(self)
+        d["elevations"] = list(self.elevations)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Dict[str, Any], **overrides: Any) -> "TrainConfig":
+        """Inverse of :meth:`to_dict`, with fields replaced by ``overrides``.
+
+        Unknown keys raise ``ValueError``; keys missing from ``d`` take their defaults.
+        """
+        known = {f.name for f in fields(cls)}
+        unknown = sorted((set(d) | set(overrides)) - known)
+        if unknown:
+            raise ValueError(f"unknown TrainConfig fields {unknown}; known fields are "
+                             f"{sorted(known)}")
+        return cls(**{**d, **overrides})
+
+
+def resolve_device(device: str = "auto", local_rank: int = 0) -> torch.device:
+    """The torch device for a ``TrainConfig.device`` string.
+
+    ``"auto"`` is CUDA when ``torch.cuda.is_available()``, else CPU; ``"cuda"`` (and ``"auto"``
+    on CUDA) pick ``cuda:local_rank``, the GPU of this rank under ``torchrun``.
+    """
+    if not isinstance(device, str):
+        raise ValueError(f"device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+    if device == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    if device == "cpu":
+        return torch.device("cpu")
+    if device == "cuda" or device.startswith("cuda:"):
+        if not torch.cuda.is_available():
+            raise ValueError(f"device {device!r} was asked for but CUDA is not available "
+                             "(torch.cuda.is_available() is False); use --device cpu")
+        index = local_rank if device == "cuda" else device.split(":", 1)[1]
+        try:
+            index = int(index)
+        except ValueError:
+            raise ValueError(f"device must be 'cuda:N' with an integer N, got {device!r}") from None
+        count = torch.cuda.device_count()
+        if not 0 <= index < count:
+            raise ValueError(f"device cuda:{index} does not exist: {count} CUDA device(s) visible")
+        return torch.device("cuda", index)
+    raise ValueError(f"device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {device!r}")
+
+
+# --------------------------------------------------------------------------------------
+# Distributed
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DistInfo:
+    """This process's place in a (possibly one-process) training job."""
+
+    rank: int = 0
+    world_size: int = 1
+    local_rank: int = 0
+
+    @property
+    def enabled(self) -> bool:
+        return self.world_size > 1
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+
+def init_distributed(device: str = "auto") -> DistInfo:
+    """Join the process group that ``torchrun`` describes in the environment (idempotent).
+
+    With ``WORLD_SIZE`` unset or 1 nothing happens. Otherwise the default process group is
+    initialised from ``RANK`` / ``WORLD_SIZE`` / ``MASTER_ADDR`` / ``MASTER_PORT``: NCCL when
+    training on CUDA (after selecting the GPU ``LOCAL_RANK``), gloo on CPU.
+
+    Returns
+    -------
+    DistInfo
+    """
+    import torch.distributed as dist
+
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world <= 1 and not (dist.is_available() and dist.is_initialized()):
+        return DistInfo()
+    if not dist.is_available():
+        raise RuntimeError("WORLD_SIZE > 1 but this torch build has no torch.distributed")
+    local_rank = int(os.environ.get("LOCAL_RANK", os.environ.get("RANK", "0")))
+    if not dist.is_initialized():
+        dev = resolve_device(device, local_rank)
+        if dev.type == "cuda":
+            torch.cuda.set_device(dev)
+        dist.init_process_group(backend="nccl" if dev.type == "cuda" else "gloo")
+    return DistInfo(dist.get_rank(), dist.get_world_size(), local_rank)
+
+
+def _all_mean(values: Tensor, info: DistInfo) -> Tensor:
+    if info.enabled:
+        import torch.distributed as dist
+
+        dist.all_reduce(values, op=dist.ReduceOp.SUM)
+        values /= info.world_size
+    return values
+
+
+# --------------------------------------------------------------------------------------
+# Data
+# --------------------------------------------------------------------------------------
+
+
+def make_data(config: TrainConfig, model_config: OrbitNetConfig,
+              dist: DistInfo = DistInfo()) -> Iterable[OrbitBatch]:
+    """The training data source of a run: live rendering, or a static dataset.
+
+    ``orbitnet.data.LiveOrbitData`` (the default) or ``orbitnet.data.StaticOrbitData`` when
+    ``config.dataset`` is set, yielding ``config.batch_size`` pairs with the
+    ``model_config.decode_views`` orbit views that a step decodes, at the model's image size and
+    ``K``; seeded by ``config.seed`` and given this rank's place so that ranks draw different
+    pairs.
+    """
+    from . import data
+
+    common = dict(batch_size=config.batch_size, steps_per_batch=model_config.decode_views,
+                  K=model_config.K, backgrounds=config.backgrounds, seed=config.seed,
+                  rank=dist.rank, world_size=dist.world_size)
+    if config.dataset is not None:
+        source = data.StaticOrbitData(config.dataset, **common)
+        if source.size != model_config.image_size:
+            raise ValueError(f"the dataset {config.dataset} holds {source.size}x{source.size} "
+                             f"views but the network takes {model_config.image_size}x"
+                             f"{model_config.image_size} images")
+        return source
+    return data.LiveOrbitData(meshes=config.meshes, elevations=config.elevations,
+                              size=model_config.image_size, **common)
+
+
+def make_real_data(config: TrainConfig, model_config: OrbitNetConfig,
+                   dist: DistInfo = DistInfo()) -> Optional[Iterable[OrbitBatch]]:
+    """Stage 2's real labelled pairs from ``config.real`` (``None`` when not given).
+
+    ``orbitnet.data.RealPairData``: batches with ``has_target`` False and no targets.
+    """
+    if config.real is None:
+        return None
+    from . import data
+
+    return data.RealPairData(config.real, batch_size=config.batch_size, K=model_config.K,
+                             size=model_config.image_size, seed=config.seed, rank=dist.rank,
+                             world_size=dist.world_size)
+
+
+def _worker_init(inner, worker_id: int) -> None:
+    # Ctrl-C in a terminal reaches the whole process group: the workers leave it to the trainer,
+    # which stops after the current step (a worker that died of it would break the loader).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if inner is not None:
+        inner(worker_id)
+
+
+def _batches(source: Iterable[OrbitBatch], workers: int, pin: bool, seed: int) -> Iterator:
+    """An iterator over a source: through a DataLoader when it is a torch ``IterableDataset``."""
+    from torch.utils.data import DataLoader, IterableDataset
+
+    if not isinstance(source, IterableDataset):
+        return iter(source)
+    generator = torch.Generator().manual_seed(seed)  # worker base seeds; leaves torch's RNG alone
+    kwargs: Dict[str, Any] = {}
+    if workers > 0:
+        kwargs = dict(worker_init_fn=functools.partial(_worker_init,
+                                                       getattr(source, "worker_init_fn", None)),
+                      multiprocessing_context=getattr(source, "multiprocessing_context", None),
+                      prefetch_factor=2)
+    loader = DataLoader(source, batch_size=None, num_workers=workers, pin_memory=pin,
+                        generator=generator, **kwargs)
+    return iter(loader)
+
+
+# --------------------------------------------------------------------------------------
+# Checkpoints
+# --------------------------------------------------------------------------------------
+
+
+def save_checkpoint_atomic(state: Dict[str, Any], path: Union[str, os.PathLike]) -> Path:
+    """``torch.save`` that never leaves a partial file at ``path``.
+
+    The state goes to a temporary file in the same folder, is flushed and fsynced, and replaces
+    ``path`` with ``os.replace`` (atomic on POSIX); the folder is fsynced so the rename survives
+    a crash. If anything fails, the temporary file is removed and ``path`` keeps its old content.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(state, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+    return path
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _link_atomic(src: Path, dst: Path) -> None:
+    """``dst`` becomes a second name of ``src``'s content (a hard link, else a copy), atomically."""
+    import shutil
+
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
+    tmp.unlink(missing_ok=True)
+    try:
+        try:
+            os.link(src, tmp)
+        except OSError:
+            shutil.copyfile(src, tmp)
+        os.replace(tmp, dst)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_dir(dst.parent)
+
+
+def checkpoint_path(run: Union[str, os.PathLike]) -> Path:
+    """The checkpoint that ``--resume RUN`` reads: ``RUN/last.pt``, or ``RUN`` if it is a file."""
+    run = Path(run)
+    if run.is_file():
+        return run
+    if not run.is_dir():
+        raise ValueError(f"cannot resume from {os.fspath(run)!r}: no such run folder or file")
+    last = run / "last.pt"
+    if not last.is_file():
+        raise ValueError(f"cannot resume from {os.fspath(run)!r}: it holds no checkpoint "
+                         "(last.pt)")
+    return last
+
+
+def load_checkpoint(run: Union[str, os.PathLike]) -> Dict[str, Any]:
+    """Read a training checkpoint (a run folder's ``last.pt``, or a checkpoint file), on CPU."""
+    path = checkpoint_path(run)
+    try:
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+        except pickle.UnpicklingError:
+            # A data source's state_dict() may hold objects that the restricted unpickler
+            # refuses; the file is this run's own checkpoint, named by the user.
+            state = torch.load(path, map_location="cpu", weights_only=False)
+    except (pickle.UnpicklingError, EOFError, RuntimeError, ValueError) as e:
+        raise ValueError(f"{os.fspath(path)!r} is not a readable checkpoint: {e}") from e
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{os.fspath(path)!r} is not an orbitnet training checkpoint")
+    return state
+
+
+def _rng_state() -> Dict[str, Any]:
+    np_state = np.random.get_state()
+    return {
+        "torch": torch.get_rng_state(),
+        "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+        "numpy": (np_state[0], np_state[1].tolist(), *np_state[2:]),
+        "python": random.getstate(),
+    }
+
+
+def _set_rng_state(state: Dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    if state.get("cuda") and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"][: torch.cuda.device_count()])
+    kind, keys, *rest = state["numpy"]
+    np.random.set_state((kind, np.asarray(keys, dtype=np.uint32), *rest))
+    version, internal, gauss = state["python"]
+    random.setstate((version, tuple(internal), gauss))
+
+
+# --------------------------------------------------------------------------------------
+# The step as one module (one DistributedDataParallel forward for both passes)
+# --------------------------------------------------------------------------------------
+
+
+class _Objective(nn.Module):
+    """The loss of one step: the model on the rendered pairs, and on real pairs in stage 2."""
+
+    def __init__(self, model: OrbitNet):
+        super().__init__()
+        self.model = model
+        cfg = model.config
+        self.losses = nn.ModuleList([OrbitLoss.for_stage(s, K=cfg.K, radius=cfg.radius)
+                                     for s in (1, 2)])
+
+    def forward(self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
+                ) -> Tuple[Tensor, Dict[str, float], OrbitNetOutput]:
+        loss = self.losses[stage - 1]
+        out = self.model(batch.x1, batch.x2, batch.pose_diff, batch.steps)
+        total, terms = loss(out, batch.target1, batch.target2, batch.has_target)
+        if real is not None:
+            # Real images: latent constraints only (no target orbit to reconstruct).
+            real_out = self.model(real.x1, real.x2, real.pose_diff, decode=False)
+            real_total, real_terms = loss(real_out)
+            total = total + real_total
+            terms = {**terms, "total": float(total.detach()), "real_total": real_terms["total"],
+                     "real_radius": real_terms["radius"], "real_pair": real_terms["pair"]}
+        return total, terms, out
+
+
+# --------------------------------------------------------------------------------------
+# Stop signals
+# --------------------------------------------------------------------------------------
+
+
+class _StopSignals:
+    """SIGINT / SIGTERM ask the loop to stop after the current step (a second one aborts)."""
+
+    def __init__(self, quiet: bool = False) -> None:
+        self.signum: Optional[int] = None
+        self.quiet = quiet
+        self._old: Dict[int, Any] = {}
+
+    def _handle(self, signum, frame) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+        if not self.quiet:  # os.write: print() is not safe inside a signal handler
+            os.write(2, f"\norbitnet: {signal.Signals(signum).name}: stopping after this step "
+                        "and saving a checkpoint (again to abort)\n".encode())
+
+    def __enter__(self) -> "_StopSignals":
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+        self._old.clear()
+
+
+# --------------------------------------------------------------------------------------
+# The trainer
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class TrainResult:
+    """How :meth:`Trainer.fit` ended.
+
+    Attributes
+    ----------
+    step : int
+        Iterations completed.
+    stopped_by : str or None
+        ``"SIGINT"`` / ``"SIGTERM"`` / ``"KeyboardInterrupt"`` when interrupted, else ``None``.
+    checkpoint : Path or None
+        The checkpoint written last (``None`` on ranks other than 0, or if none could be).
+    """
+
+    step: int
+    stopped_by: Optional[str] = None
+    checkpoint: Optional[Path] = None
+
+    @property
+    def exit_code(self) -> int:
+        """Shell convention: 0 when finished, 128 + signal number when stopped by one."""
+        if self.stopped_by == "SIGTERM":
+            return 128 + signal.SIGTERM
+        return 0 if self.stopped_by is None else 128 + signal.SIGINT
+
+
+class _Meter:
+    """Sums of the loss terms and timings since the last log row."""
+
+    KEYS = ("total", "recon", "radius", "pair", "real_total", "real_radius", "real_pair")
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.sums = dict.fromkeys(self.KEYS, 0.0)
+        self.real_steps = 0
+        self.steps = 0
+        self.data_s = 0.0
+        self.t0 = time.perf_counter()
+
+    def add(self, terms: Dict[str, float], data_s: float) -> None:
+        for k in self.KEYS:
+            if k in terms:
+                self.sums[k] += terms[k]
+        self.real_steps += "real_total" in terms
+        self.steps += 1
+        self.data_s += data_s
+
+    def means(self) -> Dict[str, float]:
+        n = max(self.steps, 1)
+        m = {k: self.sums[k] / n for k in ("total", "recon", "radius", "pair")}
+        for k in ("real_total", "real_radius", "real_pair"):
+            m[k] = self.sums[k] / self.real_steps if self.real_steps else float("nan")
+        return m
+
+
+class Trainer:
+    """Trains an :class:`OrbitNet` on a stream of :class:`OrbitBatch` pairs.
+
+    Parameters
+    ----------
+    config : TrainConfig
+    model_config : OrbitNetConfig, optional
+        The network; default ``OrbitNetConfig.preset(config.preset)`` (``"auto"``: ``"paper"``
+        on CUDA, ``"cpu"`` otherwise).
+    data : iterable of OrbitBatch, optional
+        The rendered (or static) pairs. A torch ``IterableDataset`` is read through a
+        ``DataLoader(batch_size=None, num_workers=config.workers)`` (started with the source's
+        ``multiprocessing_context`` attribute if it has one, else the platform default;
+        workers ignore SIGINT, which the trainer handles); any other iterable directly.
+        Default: :func:`make_data`. On resume, a source with ``load_state_dict()`` gets the
+        state its ``state_dict()`` gave at the checkpoint, and then a source with
+        ``skip_to(n)`` is told the number of batches already trained on (exact whatever the
+        workers had prefetched, for sources whose batch ``n`` depends only on ``n``).
+    real_data : iterable of OrbitBatch, optional
+        Stage 2's real pairs (``has_target`` False), read only while stage 2 is in force.
+        Default: :func:`make_real_data` when ``config.real`` is set.
+
+    Notes
+    -----
+    Under ``torchrun`` the trainer joins the process group (:func:`init_distributed`), wraps
+    the model in ``DistributedDataParallel``, and only rank 0 writes checkpoints, logs and
+    plots. Every rank must be given (or build) its own data stream for its rank.
+    """
+
+    def __init__(self, config: TrainConfig, model_config: Optional[OrbitNetConfig] = None,
+                 data: Optional[Iterable[OrbitBatch]] = None,
+                 real_data: Optional[Iterable[OrbitBatch]] = None):
+        if not isinstance(config, TrainConfig):
+            raise ValueError(f"config must be a TrainConfig, got {type(config).__name__}")
+        self.config = config
+        self.dist = init_distributed(config.device)
+        self.device = resolve_device(config.device, self.dist.local_rank)
+        if model_config is None:
+            preset = config.preset
+            if preset == "auto":
+                preset = "paper" if self.device.type == "cuda" else "cpu"
+            model_config = OrbitNetConfig.preset(preset)
+        if not isinstance(model_config, OrbitNetConfig):
+            raise ValueError(f"model_config must be an OrbitNetConfig, got "
+                             f"{type(model_config).__name__}")
+        if self.device.type == "cuda":
+            torch.backends.cudnn.benchmark = True
+            torch.set_float32_matmul_precision("high")
+
+        # The same initialisation on every rank (DDP also broadcasts rank 0's), then
+        # per-rank streams for everything random after it.
+        torch.manual_seed(config.seed)
+        self.model = OrbitNet(model_config).to(self.device)
+        rank_seed = config.seed + 1000003 * self.dist.rank
+        torch.manual_seed(rank_seed)
+        np.random.seed(rank_seed % 2**32)
+        random.seed(rank_seed)
+
+        objective = _Objective(self.model).to(self.device)
+        if self.dist.enabled:
+            from torch.nn.parallel import DistributedDataParallel
+
+            ids = [self.device.index] if self.device.type == "cuda" else None
+            objective = DistributedDataParallel(objective, device_ids=ids)
+        self.objective = objective
+        self.optimizer = torch.optim.RMSprop(self.model.parameters(), lr=config.lr,
+                                             alpha=config.rmsprop_alpha, eps=config.rmsprop_eps)
+        self.scheduler = torch.optim.lr_scheduler.StepLR(self.optimizer,
+                                                         step_size=config.lr_decay_every,
+                                                         gamma=config.lr_decay)
+        self.step = 0
+        self.history: List[Dict[str, float]] = []
+        self.elapsed = 0.0  # training seconds over all sessions of the run
+        # Batches taken from each source so far (a source with skip_to() resumes from them).
+        self.batches_read = {"data": 0, "real_data": 0}
+        self.run_dir = Path(config.out)
+        self.data = data if data is not None else make_data(config, model_config, self.dist)
+        self.real_data = (real_data if real_data is not None
+                          else make_real_data(config, model_config, self.dist))
+        self._pending_rng: Optional[Dict[str, Any]] = None
+        self._resumed = False
+        self._updating = False
+        self._tb = None
+
+    # ---- construction from a checkpoint ---------------------------------------------------
+
+    @classmethod
+    def from_checkpoint(cls, run: Union[str, os.PathLike],
+                        data: Optional[Iterable[OrbitBatch]] = None,
+                        real_data: Optional[Iterable[OrbitBatch]] = None,
+                        **overrides: Any) -> "Trainer":
+        """Continue a run: its configurations and state from ``run`` (folder or file).
+
+        ``overrides`` may change the fields in :data:`RESUME_OVERRIDABLE` (e.g. ``steps``,
+        ``workers``, ``real``); the others belong to the run and raise ``ValueError`` if they
+        differ. ``out`` becomes the checkpoint's folder.
+        """
+        path = checkpoint_path(run)
+        state = load_checkpoint(path)
+        saved = state["train_config"]
+        fixed = {k: v for k, v in overrides.items() if k not in RESUME_OVERRIDABLE and k != "out"}
+        for k, v in fixed.items():
+            if k not in saved:
+                raise ValueError(f"unknown TrainConfig field {k!r}")
+            old = saved[k]
+            if (list(v) if isinstance(v, tuple) else v) != old:
+                raise ValueError(f"{k} is {old!r} in the run being resumed and cannot change "
+                                 f"on --resume (got {v!r}); start a new run to change it")
+        changes = {k: v for k, v in overrides.items() if k in RESUME_OVERRIDABLE}
+        if (changes.get("real") is not None and "stage" not in changes
+                and "stage2_start" not in changes and saved.get("stage", 1) == 1
+                and saved.get("stage2_start") is None):
+            # Real images added to a stage-1 run: stage 2 starts where the run stands.
+            changes["stage2_start"] = int(state["step"])
+        config = TrainConfig.from_dict(saved, **{**changes, "out": os.fspath(path.parent)})
+        model_config = OrbitNetConfig.from_dict(state["model_config"])
+        trainer = cls(config, model_config, data=data, real_data=real_data)
+        trainer.load_state(state)
+        return trainer
+
+    def load_state(self, state: Dict[str, Any]) -> None:
+        """Restore model, optimiser, schedule, step, history and RNG / data states."""
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        self.step = int(state["step"])
+        self.history = list(state.get("history", []))
+        self.elapsed = float(state.get("elapsed_s", 0.0))
+        self.batches_read = {"data": 0, "real_data": 0, **state.get("batches_read", {})}
+        ranks = state.get("ranks", [])
+        if self.dist.rank < len(ranks) and len(ranks) == self.dist.world_size:
+            mine = ranks[self.dist.rank]
+            self._pending_rng = mine["rng"]  # applied once the data iterators exist
+            for source, key in ((self.data, "data"), (self.real_data, "real_data")):
+                if mine.get(key) is not None and hasattr(source, "load_state_dict"):
+                    source.load_state_dict(mine[key])
+        elif self.dist.is_main:
+            print(f"orbitnet: note: the checkpoint was written by {len(ranks)} process(es), "
+                  f"this run has {self.dist.world_size}: the random number generators start "
+                  "afresh", file=sys.stderr)
+        # Sources whose batch g depends only on (seed, rank, g) continue after the last batch
+        # read, however many DataLoader workers had prefetched beyond it.
+        for source, key in ((self.data, "data"), (self.real_data, "real_data")):
+            if hasattr(source, "skip_to"):
+                source.skip_to(self.batches_read[key])
+        self._resumed = True
+
+    # ---- checkpoints ----------------------------------------------------------------------
+
+    def state_dict(self, gather: bool = True) -> Dict[str, Any]:
+        """Everything a checkpoint holds (on rank 0; other ranks contribute their RNG states)."""
+        mine = {"rng": _rng_state(),
+                "data": self.data.state_dict() if hasattr(self.data, "state_dict") else None,
+                "real_data": (self.real_data.state_dict()
+                              if hasattr(self.real_data, "state_dict") else None)}
+        if self.dist.enabled and gather:
+            import torch.distributed as dist
+
+            ranks: List[Any] = [None] * self.dist.world_size
+            dist.all_gather_object(ranks, mine)
+        else:
+            ranks = [mine]
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "orbitnet_version": __version__,
+            "step": self.step,
+            "model": self.model.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "scheduler": self.scheduler.state_dict(),
+            "model_config": self.model.config.to_dict(),
+            "train_config": self.config.to_dict(),
+            "ranks": ranks,
+            "history": list(self.history),
+            "batches_read": dict(self.batches_read),
+            "elapsed_s": self.elapsed,
+            "world_size": self.dist.world_size,
+        }
+
+    def save_checkpoint(self, periodic: bool = False, gather: bool = True) -> Optional[Path]:
+        """Write ``last.pt`` (and ``step_XXXXXXX.pt`` if ``periodic``) atomically; rank 0 only.
+
+        Every rank must call it (the RNG states are gathered) unless ``gather`` is False.
+        """
+        state = self.state_dict(gather=gather)
+        if not self.dist.is_main:
+            return None
+        last = save_checkpoint_atomic(state, self.run_dir / "last.pt")
+        if periodic and self.config.keep_checkpoints > 0:
+            _link_atomic(last, self.run_dir / f"step_{self.step:07d}.pt")
+            old = sorted(self.run_dir.glob("step_*.pt"))[: -self.config.keep_checkpoints]
+            for p in old:
+                p.unlink(missing_ok=True)
+        return last
+
+    # ---- the loop -------------------------------------------------------------------------
+
+    def fit(self) -> TrainResult:
+        """Train until ``config.steps``, or until SIGINT / SIGTERM / KeyboardInterrupt.
+
+        On a signal the current step finishes, a checkpoint is written and the result says
+        which signal stopped the run; a second signal raises ``KeyboardInterrupt`` at once (a
+        checkpoint is still written unless it struck inside the parameter update).
+        """
+        cfg, info = self.config, self.dist
+        if self.step >= cfg.steps:
+            return TrainResult(self.step, None, None)
+        self._prepare_run_dir()
+        pin = self.device.type == "cuda"
+        stream_seed = int(np.random.SeedSequence([cfg.seed, info.rank, self.step])
+                          .generate_state(1)[0])
+        batches = _batches(self.data, cfg.workers, pin, stream_seed)
+        real_batches = None
+        if self._pending_rng is not None:  # after the loaders: they must not shift the RNGs
+            _set_rng_state(self._pending_rng)
+            self._pending_rng = None
+        stopped_by: Optional[str] = None
+        checkpoint: Optional[Path] = None
+        bar = self._progress_bar()
+        meter = _Meter()
+        last_batch = last_out = None
+        try:
+            with _StopSignals(quiet=not info.is_main) as stop:
+                try:
+                    while self.step < cfg.steps:
+                        if self._agree_to_stop(stop.signum is not None):
+                            # A rank that got no signal itself stops with the others.
+                            stopped_by = (signal.Signals(stop.signum).name
+                                          if stop.signum is not None else "SIGTERM")
+                            break
+                        t0 = time.perf_counter()
+                        stage = cfg.stage_at(self.step)
+                        batch = next(batches).to(self.device, non_blocking=pin)
+                        real = None
+                        if stage == 2 and self.real_data is not None:
+                            if real_batches is None:
+                                real_batches = _batches(self.real_data, min(cfg.workers, 1),
+                                                        pin, stream_seed + 1)
+                            real = next(real_batches).to(self.device, non_blocking=pin)
+                        data_s = time.perf_counter() - t0
+                        terms, out = self._train_step(batch, real, stage)
+                        meter.add(terms, data_s)
+                        last_batch, last_out = batch, out
+                        if bar is not None:
+                            m = meter.means()
+                            rate = meter.steps * cfg.batch_size * info.world_size / max(
+                                time.perf_counter() - meter.t0, 1e-9)
+                            bar.set_postfix_str(
+                                f"total {m['total']:.4g} recon {m['recon']:.4g} radius "
+                                f"{m['radius']:.3g} pair {m['pair']:.3g} | {rate:.1f} samples/s",
+                                refresh=False)
+                            bar.update(1)
+                        done = self.step >= cfg.steps
+                        if (cfg.log_every and self.step % cfg.log_every == 0) or done:
+                            self._log(meter, stage)
+                        if cfg.sample_every and self.step % cfg.sample_every == 0 and not done:
+                            self._plots(last_batch, last_out)
+                        if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0 \
+                                and not done:
+                            checkpoint = self.save_checkpoint(periodic=True)
+                except KeyboardInterrupt:
+                    stopped_by = "KeyboardInterrupt"
+                    if self._updating:  # the parameters may be half updated: keep last.pt
+                        self._updating = False
+                        raise
+                    if meter.steps:
+                        self._log(meter, cfg.stage_at(self.step - 1), collective=False)
+                    checkpoint = self.save_checkpoint(periodic=False, gather=False)
+                    return TrainResult(self.step, stopped_by, checkpoint)
+            if meter.steps:
+                self._log(meter, cfg.stage_at(self.step - 1))
+            checkpoint = self.save_checkpoint(periodic=stopped_by is None)
+            if last_batch is not None:
+                self._plots(last_batch, last_out)
+            return TrainResult(self.step, stopped_by, checkpoint)
+        finally:
+            if bar is not None:
+                bar.close()
+            if self._tb is not None:
+                self._tb.close()
+                self._tb = None
+            del batches, real_batches  # shuts DataLoader workers down
+
+    def _train_step(self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
+                    ) -> Tuple[Dict[str, float], OrbitNetOutput]:
+        self.optimizer.zero_grad(set_to_none=True)
+        total, terms, out = self.objective(batch, real, stage)
+        if not math.isfinite(terms["total"]):
+            raise FloatingPointError(
+                f"the loss is not finite at step {self.step + 1} ({terms}); the last good "
+                f"state is in {os.fspath(self.run_dir / 'last.pt')}")
+        total.backward()
+        self._updating = True
+        self.optimizer.step()
+        self.scheduler.step()
+        self.step += 1
+        # Counted with the update: a batch whose step never completed is read again on resume.
+        self.batches_read["data"] += 1
+        self.batches_read["real_data"] += real is not None
+        self._updating = False
+        return terms, out
+
+    def _agree_to_stop(self, mine: bool) -> bool:
+        """Whether any rank was asked to stop (all ranks stop at the same step)."""
+        if not self.dist.enabled:
+            return mine
+        import torch.distributed as dist
+
+        flag = torch.tensor([1.0 if mine else 0.0], device=self.device)
+        dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+        return bool(flag.item() > 0)
+
+    # ---- logs, plots ----------------------------------------------------------------------
+
+    def _prepare_run_dir(self) -> None:
+        if not self.dist.is_main:
+            return
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "plots").mkdir(exist_ok=True)
+        if not self._resumed and (self.run_dir / "last.pt").exists():
+            raise ValueError(f"{os.fspath(self.run_dir)!r} already holds a run (last.pt): resume "
+                             "it with --resume, or choose another --out")
+        # The CSV restarts from the checkpoint's history: rows logged after it are dropped.
+        with open(self.run_dir / "metrics.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, METRIC_COLUMNS)
+            w.writeheader()
+            for row in self.history:
+                w.writerow(_csv_row(row))
+        if self.config.tensorboard:
+            self._tb = _summary_writer(self.run_dir / "tb",
+                                       purge_step=self.step if self._resumed else None)
+
+    def _progress_bar(self):
+        if not (self.config.progress and self.dist.is_main):
+            return None
+        from tqdm import tqdm
+
+        return tqdm(total=self.config.steps, initial=self.step, unit="step", dynamic_ncols=True,
+                    mininterval=0.5, file=sys.stderr)
+
+    def _log(self, meter: _Meter, stage: int, collective: bool = True) -> None:
+        m = meter.means()
+        now = time.perf_counter()
+        seconds = max(now - meter.t0, 1e-9)
+        keys = _Meter.KEYS
+        values = torch.tensor([m[k] for k in keys] + [meter.data_s / seconds], dtype=torch.float64)
+        if collective:
+            values = _all_mean(values.to(self.device), self.dist).cpu()
+        self.elapsed += seconds
+        row = {"step": self.step, "stage": stage, "lr": self.scheduler.get_last_lr()[0],
+               **{k: float(v) for k, v in zip(keys, values[:-1])},
+               "samples_per_s": meter.steps * self.config.batch_size * self.dist.world_size
+               / seconds,
+               "data_wait": float(values[-1]), "elapsed_s": self.elapsed}
+        meter.reset()
+        if not self.dist.is_main:
+            return
+        self.history.append(row)
+        with open(self.run_dir / "metrics.csv", "a", newline="") as f:
+            csv.DictWriter(f, METRIC_COLUMNS).writerow(_csv_row(row))
+        if self._tb is not None:
+            for k in ("total", "recon", "radius", "pair", "real_total", "real_radius",
+                      "real_pair"):
+                if math.isfinite(row[k]):
+                    self._tb.add_scalar(f"loss/{k}", row[k], self.step)
+            self._tb.add_scalar("train/lr", row["lr"], self.step)
+            self._tb.add_scalar("train/stage", stage, self.step)
+            self._tb.add_scalar("train/samples_per_s", row["samples_per_s"], self.step)
+            self._tb.add_scalar("train/data_wait", row["data_wait"], self.step)
+            self._tb.flush()
+
+    def _plots(self, batch: OrbitBatch, out: OrbitNetOutput) -> None:
+        if not (self.dist.is_main and self.config.plots):
+            return
+        try:
+            plot_losses(self.history, self.run_dir / "plots" / "loss.png",
+                        stage2_start=self.config.stage2_start)
+            if out is not None and out.recon1 is not None:
+                plot_samples(batch, out, self.run_dir / "plots" / "samples.png",
+                             K=self.model.config.K, title=f"step {self.step}")
+        except Exception as e:  # a plot must never cost the run
+            print(f"orbitnet: warning: could not write the plots: {e!r}", file=sys.stderr)
+
+
+def _csv_row(row: Dict[str, float]) -> Dict[str, str]:
+    out = {}
+    for k in METRIC_COLUMNS:
+        v = row.get(k, float("nan"))
+        if isinstance(v, float) and math.isnan(v):
+            out[k] = ""
+        elif k in ("step", "stage"):
+            out[k] = str(int(v))
+        else:
+            out[k] = f"{v:.6g}"
+    return out
+
+
+def _summary_writer(log_dir: Path, purge_step: Optional[int]):
+    """A TensorBoard ``SummaryWriter``, or ``None`` when tensorboard is not importable."""
+    try:
+        with warnings.catch_warnings():
+            # Known deprecation notices of tensorboard's own imports in some releases.
+            warnings.filterwarnings("ignore", category=DeprecationWarning,
+                                    module=r"(tensorboard|google\.protobuf|pkg_resources)")
+            from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        return None
+    return SummaryWriter(log_dir=os.fspath(log_dir), purge_step=purge_step)
+
+
+def _atomic_png(path: Path, write) -> Path:
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+def plot_losses(history: List[Dict[str, float]], path: Union[str, os.PathLike],
+                stage2_start: Optional[int] = None) -> Optional[Path]:
+    """Loss curves (log scale) and the learning rate of a run's metrics history, as a PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not history:
+        return None
+    steps = np.array([r["step"] for r in history], dtype=np.float64)
+    fig = Figure(figsize=(9, 4.5), dpi=100)
+    FigureCanvasAgg(fig)
+    ax, ax_lr = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
+    for key, style in (("total", "k-"), ("recon", "C0-"), ("radius", "C1-"), ("pair", "C2-"),
+                       ("real_radius", "C1:"), ("real_pair", "C2:")):
+        y = np.array([r.get(key, float("nan")) for r in history], dtype=np.float64)
+        ok = np.isfinite(y) & (y > 0)  # a log axis shows positive values only
+        if ok.any():
+            ax.plot(steps[ok], y[ok], style, label=key, linewidth=1.2)
+    if stage2_start is not None and stage2_start <= steps[-1]:
+        ax.axvline(stage2_start, color="grey", linestyle="--", linewidth=1, label="stage 2")
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss (unweighted terms; total weighted)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    ax_lr.plot(steps, [r["lr"] for r in history], "C3-")
+    ax_lr.set_xlabel("step")
+    ax_lr.set_ylabel("learning rate")
+    ax_lr.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
+    fig.tight_layout()
+    path = Path(path)
+    return _atomic_png(path, lambda p: fig.savefig(p))
+
+
+def _to_uint8(img: Tensor) -> np.ndarray:
+    """``(..., 3, H, W)`` float in [0, 1] -> ``(..., H, W, 4)`` uint8, opaque."""
+    a = img.detach().float().clamp(0, 1).mul(255).round().to(torch.uint8).cpu()
+    a = a.movedim(-3, -1).numpy()  # (..., H, W, 3)
+    return np.concatenate([a, np.full(a.shape[:-1] + (1,), 255, np.uint8)], axis=-1)
+
+
+def plot_samples(batch: OrbitBatch, out: OrbitNetOutput, path: Union[str, os.PathLike],
+                 K: int, pairs: int = 3, max_views: int = 12, title: str = "") -> Path:
+    """Sheet of inputs, target orbit views and reconstructed views for a few pairs, as a PNG.
+
+    Rows per pair: ``x1`` then its targets; the reconstructions of ``x1``'s orbit; the same for
+    ``x2``. Columns are the decoded orbit views (at most ``max_views``, evenly chosen), labelled
+    by their azimuth offset from the input.
+    """
+    from .sheets import save_contact_sheet
+
+    n = min(pairs, len(batch))
+    S = out.recon1.shape[1]
+    cols = np.unique(np.linspace(0, S - 1, min(S, max_views)).round().astype(int))
+    rows, labels = [], []
+    blank = np.zeros((1,) + _to_uint8(batch.x1[0]).shape, np.uint8)  # transparent tile
+    for i in range(n):
+        for name, x, target, recon in (("x1", batch.x1, batch.target1, out.recon1),
+                                       ("x2", batch.x2, batch.target2, out.recon2)):
+            rows.append(np.concatenate([_to_uint8(x[i:i + 1]), _to_uint8(target[i, cols])]))
+            labels.append(f"pair {i} {name} | target")
+            rows.append(np.concatenate([blank, _to_uint8(recon[i, cols])]))
+            labels.append("reconstructed")
+    steps = batch.steps.detach().cpu().numpy()[cols]
+    col_labels = ["input"] + [f"+{s * 360.0 / K:g}°" for s in steps]
+    path = Path(path)
+    return _atomic_png(path, lambda p: save_contact_sheet(
+        p, np.stack(rows), labels, col_labels, title=title or None))

@@ -1,0 +1,440 @@
+"""The training loop: loss decrease, checkpoints, exact resume, interruption, CLI errors, DDP.
+
+Everything trains a tiny network on real renders of procedural cars (``_tiny_data``), on CPU.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+import torch
+
+from _tiny_data import TinyOrbitData, TinyRealPairs, tiny_model_config
+from orbitnet import cli
+from orbitnet.train import (CHECKPOINT_FORMAT, TrainConfig, Trainer, load_checkpoint,
+                            save_checkpoint_atomic)
+
+HERE = Path(__file__).resolve().parent
+B = 4  # pairs a step
+
+
+def make_config(out, **kw) -> TrainConfig:
+    base = dict(steps=30, batch_size=B, workers=0, out=os.fspath(out), device="cpu",
+                log_every=1, sample_every=0, checkpoint_every=0, progress=False,
+                tensorboard=False, plots=False)
+    return TrainConfig(**{**base, **kw})
+
+
+def make_trainer(out, data=None, **kw) -> Trainer:
+    data = TinyOrbitData(batch_size=B) if data is None else data
+    return Trainer(make_config(out, **kw), model_config=tiny_model_config(), data=data)
+
+
+class Interrupting:
+    """Wraps a source; after ``after`` batches, calls ``action`` (raise, or send a signal)."""
+
+    def __init__(self, source, after, action):
+        self.source, self.after, self.action = source, after, action
+
+    def state_dict(self):
+        return self.source.state_dict()
+
+    def load_state_dict(self, state):
+        self.source.load_state_dict(state)
+
+    def __iter__(self):
+        for i, batch in enumerate(self.source):
+            if i == self.after:
+                self.action()
+            yield batch
+
+
+def params(model):
+    return {k: v.detach().clone() for k, v in model.state_dict().items()}
+
+
+# ---- the loop trains --------------------------------------------------------------------
+
+
+def test_loss_falls_and_logs_are_written(tmp_path):
+    t = make_trainer(tmp_path, sample_every=10, checkpoint_every=10, tensorboard=True,
+                     plots=True, progress=True)
+    result = t.fit()
+    assert (result.step, result.stopped_by, result.exit_code) == (30, None, 0)
+    total = [r["total"] for r in t.history]
+    recon = [r["recon"] for r in t.history]
+    assert len(total) == 30
+    assert sum(total[-5:]) / 5 < 0.97 * sum(total[:5]) / 5
+    assert sum(recon[-5:]) < sum(recon[:5])
+    # One CSV row per log step, with the header.
+    lines = (tmp_path / "metrics.csv").read_text().splitlines()
+    assert lines[0].startswith("step,stage,lr,total,recon,radius,pair")
+    assert len(lines) == 31 and lines[-1].startswith("30,1,")
+    for name in ("loss.png", "samples.png"):
+        assert (tmp_path / "plots" / name).stat().st_size > 1000
+    assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    # Periodic checkpoints beside last.pt, the final one too; no temporary files.
+    names = sorted(p.name for p in tmp_path.glob("*.pt"))
+    assert names == ["last.pt", "step_0000010.pt", "step_0000020.pt", "step_0000030.pt"]
+    assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_checkpoint_holds_configs_and_states(tmp_path):
+    t = make_trainer(tmp_path, steps=3)
+    t.fit()
+    ck = load_checkpoint(tmp_path)
+    assert ck["format"] == CHECKPOINT_FORMAT and ck["step"] == 3
+    assert ck["model_config"] == tiny_model_config().to_dict()
+    assert TrainConfig.from_dict(ck["train_config"]) == t.config
+    assert set(ck["ranks"][0]) == {"rng", "data", "real_data"}
+    assert set(ck["ranks"][0]["rng"]) == {"torch", "cuda", "numpy", "python"}
+    assert ck["ranks"][0]["data"]["batches"] == 3
+    assert len(ck["history"]) == 3 and ck["scheduler"]["last_epoch"] == 3
+    assert ck["optimizer"]["state"]  # RMSProp's square averages
+
+
+def test_old_periodic_checkpoints_are_pruned(tmp_path):
+    make_trainer(tmp_path, steps=8, checkpoint_every=2, keep_checkpoints=2).fit()
+    assert sorted(p.name for p in tmp_path.glob("step_*.pt")) == ["step_0000006.pt",
+                                                                 "step_0000008.pt"]
+
+
+def test_learning_rate_decays_in_steps(tmp_path):
+    t = make_trainer(tmp_path, steps=7, lr=1e-3, lr_decay=0.5, lr_decay_every=3)
+    t.fit()
+    lrs = [r["lr"] for r in t.history]  # after steps 1..7
+    assert lrs == pytest.approx([1e-3, 1e-3, 5e-4, 5e-4, 5e-4, 2.5e-4, 2.5e-4])
+
+
+def test_stage_two_weights_and_real_pairs(tmp_path):
+    real = TinyRealPairs(batch_size=B, seed=5)
+    t = Trainer(make_config(tmp_path, steps=4, stage2_start=2), tiny_model_config(),
+                data=TinyOrbitData(batch_size=B), real_data=real)
+    t.fit()
+    rows = t.history
+    assert [r["stage"] for r in rows] == [1, 1, 2, 2]
+    for r in rows[:2]:
+        assert math.isnan(r["real_total"])
+        assert r["total"] == pytest.approx(100 * r["recon"] + r["radius"] + 3 * r["pair"],
+                                           rel=1e-5)
+    for r in rows[2:]:  # (100, 1, 5), plus the latent constraints on the real pairs
+        assert r["real_total"] == pytest.approx(r["real_radius"] + 5 * r["real_pair"], rel=1e-5)
+        assert r["total"] == pytest.approx(
+            100 * r["recon"] + r["radius"] + 5 * r["pair"] + r["real_total"], rel=1e-5)
+    assert real.batches == 2  # read in stage 2 only
+
+
+# Workers start by forkserver: earlier tests initialised GL in this process, and a forked
+# worker cannot use a GL library its parent initialised.
+FORKSERVER = "forkserver"
+
+
+def test_real_photographs_through_orbitnet_data(tmp_path):
+    """--real DIR: the trainer builds orbitnet.data.RealPairData for stage 2 by itself."""
+    pytest.importorskip("orbitnet.data", reason="orbitnet.data is not written yet")
+    from orbitnet.meshes import encode_png
+
+    real = tmp_path / "real"
+    real.mkdir()
+    rows = ["image,object,azimuth"]
+    for i, azimuth in enumerate((10.0, 95.0, 200.0)):
+        pixels = torch.randint(0, 256, (40, 56, 3), generator=torch.Generator().manual_seed(i))
+        (real / f"car{i}.png").write_bytes(encode_png(pixels.to(torch.uint8).numpy()))
+        rows.append(f"car{i}.png,car,{azimuth}")
+    (real / "labels.csv").write_text("\n".join(rows) + "\n")
+    t = Trainer(make_config(tmp_path / "run", steps=2, stage=2, real=os.fspath(real)),
+                tiny_model_config(), data=TinyOrbitData(batch_size=B))
+    t.fit()
+    assert all(r["stage"] == 2 and math.isfinite(r["real_pair"]) for r in t.history)
+    assert load_checkpoint(tmp_path / "run")["batches_read"] == {"data": 2, "real_data": 2}
+
+
+def test_workers_feed_the_loop(tmp_path):
+    data = TinyOrbitData(batch_size=B, seed=9)
+    data.multiprocessing_context = FORKSERVER
+    t = make_trainer(tmp_path, steps=3, workers=2, data=data)
+    assert t.fit().step == 3
+
+
+def test_tensorboard_missing_means_csv_only(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch.utils.tensorboard", None)  # import fails
+    t = make_trainer(tmp_path, steps=2, tensorboard=True)
+    t.fit()
+    assert not (tmp_path / "tb").exists()
+    assert len((tmp_path / "metrics.csv").read_text().splitlines()) == 3
+
+
+# ---- checkpoints and resume ---------------------------------------------------------------
+
+
+def test_resume_continues_exactly(tmp_path):
+    kw = dict(steps=8, lr=1e-3, lr_decay=0.5, lr_decay_every=3)
+    straight = make_trainer(tmp_path / "a", **kw)
+    straight.fit()
+
+    first = make_trainer(tmp_path / "b", **{**kw, "steps": 4})
+    first.fit()
+    resumed = Trainer.from_checkpoint(tmp_path / "b", data=TinyOrbitData(batch_size=B), steps=8)
+    assert resumed.step == 4 and resumed.config.steps == 8
+    resumed.fit()
+
+    a, b = params(straight.model), params(resumed.model)
+    assert a.keys() == b.keys()
+    assert all(torch.equal(a[k], b[k]) for k in a), "resumed parameters differ"
+    sa, sb = straight.optimizer.state_dict()["state"], resumed.optimizer.state_dict()["state"]
+    assert all(torch.equal(sa[i]["square_avg"], sb[i]["square_avg"]) for i in sa)
+    assert straight.scheduler.state_dict() == resumed.scheduler.state_dict()
+    assert [r["total"] for r in straight.history] == [r["total"] for r in resumed.history]
+    assert straight.data.state_dict() == resumed.data.state_dict()
+    lines = (tmp_path / "b" / "metrics.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in lines[1:]] == [str(s) for s in range(1, 9)]
+
+
+def test_resume_with_workers_continues_the_live_stream_exactly(tmp_path):
+    """orbitnet.data's sources resume by batch index (skip_to), whatever the workers prefetched."""
+    data = pytest.importorskip("orbitnet.data", reason="orbitnet.data is not written yet")
+
+    def live():
+        source = data.LiveOrbitData(batch_size=B, steps_per_batch=2, size=32, procedural=3,
+                                    elevations=(0, 20), background_prob=0.0, seed=4)
+        source.multiprocessing_context = FORKSERVER
+        return source
+
+    straight = make_trainer(tmp_path / "a", data=live(), steps=4)
+    straight.fit()
+    make_trainer(tmp_path / "b", data=live(), steps=2, workers=2).fit()
+    resumed = Trainer.from_checkpoint(tmp_path / "b", data=live(), steps=4)
+    assert resumed.data.start_batch == 2
+    resumed.fit()
+    a, b = params(straight.model), params(resumed.model)
+    assert all(torch.equal(a[k], b[k]) for k in a), "resumed parameters differ"
+
+
+def test_resume_refuses_to_change_the_run(tmp_path):
+    make_trainer(tmp_path, steps=2).fit()
+    with pytest.raises(ValueError, match="batch_size is 4 in the run being resumed"):
+        Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), batch_size=8)
+    with pytest.raises(ValueError, match="no checkpoint"):
+        Trainer.from_checkpoint(tmp_path / "plots")
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="not a readable checkpoint"):
+        Trainer.from_checkpoint(tmp_path / "junk.pt")
+
+
+def test_resume_of_a_finished_run_does_nothing(tmp_path):
+    make_trainer(tmp_path, steps=2).fit()
+    t = Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B))
+    before = params(t.model)
+    result = t.fit()
+    assert (result.step, result.checkpoint) == (2, None)
+    assert all(torch.equal(before[k], v) for k, v in params(t.model).items())
+
+
+def test_fresh_run_will_not_overwrite_a_run(tmp_path):
+    make_trainer(tmp_path, steps=1).fit()
+    with pytest.raises(ValueError, match="already holds a run"):
+        make_trainer(tmp_path, steps=1).fit()
+
+
+@pytest.mark.parametrize("error", [OSError("disk full"), KeyboardInterrupt()])
+def test_interrupted_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch, error):
+    t = make_trainer(tmp_path, steps=2)
+    t.fit()
+    good = (tmp_path / "last.pt").read_bytes()
+    real_save = torch.save
+
+    def failing_save(obj, f, *args, **kwargs):
+        real_save(obj, f, *args, **kwargs)
+        f.truncate(100)  # half a file ...
+        raise error  # ... and the writer dies
+
+    monkeypatch.setattr(torch, "save", failing_save)
+    t.step += 1  # something new to save
+    with pytest.raises(type(error)):
+        t.save_checkpoint(periodic=True)
+    monkeypatch.undo()
+    assert (tmp_path / "last.pt").read_bytes() == good
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == [
+        "last.pt", "metrics.csv", "step_0000002.pt"]
+    assert load_checkpoint(tmp_path)["step"] == 2
+
+
+def test_save_checkpoint_atomic_replaces(tmp_path):
+    p = tmp_path / "x.pt"
+    save_checkpoint_atomic({"a": 1}, p)
+    save_checkpoint_atomic({"a": 2}, p)
+    assert torch.load(p, weights_only=True) == {"a": 2}
+    assert [q.name for q in tmp_path.iterdir()] == ["x.pt"]
+
+
+# ---- interruption -------------------------------------------------------------------------
+
+
+def test_keyboard_interrupt_saves_and_resumes(tmp_path):
+    def boom():
+        raise KeyboardInterrupt
+
+    data = Interrupting(TinyOrbitData(batch_size=B), after=3, action=boom)
+    t = make_trainer(tmp_path, steps=10, data=data)
+    result = t.fit()
+    assert (result.step, result.stopped_by, result.exit_code) == (3, "KeyboardInterrupt", 130)
+    assert result.checkpoint == tmp_path / "last.pt"
+    assert load_checkpoint(tmp_path)["step"] == 3
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    resumed = Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B))
+    assert resumed.fit().step == 10
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_finishes_the_step_then_saves(tmp_path, sig):
+    data = Interrupting(TinyOrbitData(batch_size=B), after=2,
+                        action=lambda: os.kill(os.getpid(), sig))
+    t = make_trainer(tmp_path, steps=10, data=data)
+    result = t.fit()
+    # The signal arrived while batch 3 was being made: step 3 completes, then the run stops.
+    assert (result.step, result.stopped_by) == (3, sig.name)
+    assert result.exit_code == 128 + sig
+    assert load_checkpoint(tmp_path)["step"] == 3
+    assert signal.getsignal(sig) in (signal.default_int_handler, signal.SIG_DFL)
+
+
+# ---- configuration and CLI errors -----------------------------------------------------------
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(steps=0), "steps must be an integer >= 1, got 0"),
+    (dict(batch_size=-1), "batch_size must be an integer >= 1"),
+    (dict(workers=1.5), "workers must be an integer >= 0"),
+    (dict(preset="gpu"), "preset must be 'auto', 'paper' or 'cpu'"),
+    (dict(lr=0.0), "lr must be a positive number"),
+    (dict(lr_decay=1.5), r"lr_decay must be within \(0, 1\]"),
+    (dict(stage=3), "stage must be 1 or 2"),
+    (dict(stage=2, stage2_start=5), "stage2_start applies to a run that starts in stage 1"),
+    (dict(elevations=(0, 100)), r"elevations must be .* within \[-90, 90\]"),
+    (dict(device="tpu"), "device must be 'auto', 'cpu', 'cuda' or 'cuda:N'"),
+    (dict(meshes="/no/such/folder"), "meshes must be an existing folder"),
+])
+def test_bad_config(kw, match):
+    with pytest.raises(ValueError, match=match):
+        TrainConfig(**kw)
+
+
+def test_bad_config_combinations(tmp_path):
+    with pytest.raises(ValueError, match="real images feed stage 2 only"):
+        TrainConfig(real=os.fspath(tmp_path))
+    with pytest.raises(ValueError, match="--meshes and --dataset exclude each other"):
+        TrainConfig(meshes=os.fspath(tmp_path), dataset=os.fspath(tmp_path))
+    with pytest.raises(ValueError, match="unknown TrainConfig fields"):
+        TrainConfig.from_dict({"stepz": 3})
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
+def test_cuda_asked_for_without_cuda():
+    with pytest.raises(ValueError, match="CUDA is not available"):
+        TrainConfig(device="cuda")
+
+
+def run_cli(args, capsys):
+    code = cli.main(["train", *args])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--steps", "0"], "--steps: must be a positive integer, got '0'"),
+    (["--workers", "-1"], "--workers: must be a non-negative integer"),
+    (["--preset", "huge"], "--preset: invalid choice"),
+    (["--live-render", "--dataset", "x"], "not allowed with argument"),
+    (["--elevations", "a:b"], "elevations must be START:STOP"),
+])
+def test_cli_parse_errors(args, match, capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["train", *args])
+    assert e.value.code == 2
+    assert match in capsys.readouterr().err
+
+
+def test_cli_value_errors(tmp_path, capsys):
+    code, err = run_cli(["--meshes", os.fspath(tmp_path / "nothing")], capsys)
+    assert code == 2 and "orbitnet: error: meshes must be an existing folder" in err
+    code, err = run_cli(["--resume", os.fspath(tmp_path / "nothing")], capsys)
+    assert code == 2 and "orbitnet: error: cannot resume from" in err
+    code, err = run_cli(["--resume", os.fspath(tmp_path), "--out", os.fspath(tmp_path)], capsys)
+    assert code == 2 and "--out and --resume exclude each other" in err
+    code, err = run_cli(["--device", "cuda:x"], capsys)
+    assert code == 2 and "orbitnet: error:" in err
+    make_trainer(tmp_path, steps=1).fit()
+    code, err = run_cli(["--out", os.fspath(tmp_path)], capsys)
+    assert code == 2 and "already holds a run (last.pt): continue it with --resume" in err
+    code, err = run_cli(["--resume", os.fspath(tmp_path), "--batch-size", "8"], capsys)
+    assert code == 2 and "batch_size is 4 in the run being resumed and cannot change" in err
+
+
+def test_cli_help_shows_the_config_defaults():
+    defaults = {f.name: f.default for f in fields(TrainConfig)}
+    assert all(defaults[k] == v for k, v in cli.TRAIN_HELP_DEFAULTS.items())
+    text = cli.build_parser()._subparsers._group_actions[0].choices["train"].format_help()
+    for option in ("--live-render", "--meshes", "--preset", "--steps", "--batch-size",
+                   "--workers", "--out", "--resume", "--real", "--dataset", "--backgrounds",
+                   "--seed", "--device"):
+        assert option in text
+    assert "(default: 15000)" in text and "(default: 16)" in text
+
+
+def test_python_m_orbitnet_train_help():
+    run = subprocess.run([sys.executable, "-m", "orbitnet", "train", "--help"],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert "--live-render" in run.stdout and "torchrun" in run.stdout
+
+
+def test_cli_trains_with_live_data(tmp_path, capsys):
+    """End to end through orbitnet.data.LiveOrbitData (the package's own live source)."""
+    data = pytest.importorskip("orbitnet.data", reason="orbitnet.data (LiveOrbitData) is not "
+                                                       "written yet")
+    assert hasattr(data, "LiveOrbitData")
+    from orbitnet.meshes import encode_png
+
+    photos = tmp_path / "photos"  # one small photograph keeps the background crops cheap
+    photos.mkdir()
+    pixels = torch.randint(0, 256, (96, 96, 3), generator=torch.Generator().manual_seed(0))
+    (photos / "noise.png").write_bytes(encode_png(pixels.to(torch.uint8).numpy()))
+    out = tmp_path / "run"
+    common = ["--batch-size", "2", "--workers", "0", "--no-progress", "--log-every", "1",
+              "--backgrounds", os.fspath(photos), "--no-plots"]
+    code, err = run_cli(["--live-render", "--preset", "cpu", "--steps", "2", "--out",
+                         os.fspath(out), *common], capsys)
+    assert code == 0, err
+    assert load_checkpoint(out)["step"] == 2
+    code, err = run_cli(["--resume", os.fspath(out), "--steps", "3", *common], capsys)
+    assert code == 0, err
+    assert load_checkpoint(out)["step"] == 3
+    assert len((out / "metrics.csv").read_text().splitlines()) == 4
+
+
+# ---- distributed --------------------------------------------------------------------------
+
+
+def test_ddp_two_processes_stay_identical(tmp_path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": os.pathsep.join(
+        [os.fspath(HERE), os.environ.get("PYTHONPATH", "")])}
+    run = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2",
+         os.fspath(HERE / "_tiny_data.py"), os.fspath(tmp_path), "3"],
+        capture_output=True, text=True, timeout=120, env=env)
+    assert run.returncode == 0, run.stdout + run.stderr
+    r0 = torch.load(tmp_path / "rank0.pt", weights_only=True)
+    r1 = torch.load(tmp_path / "rank1.pt", weights_only=True)
+    assert r0["world_size"] == r1["world_size"] == 2
+    assert not torch.equal(r0["theta1"], r1["theta1"]), "both ranks drew the same pairs"
+    assert all(torch.equal(r0["params"][k], r1["params"][k]) for k in r0["params"])
+    ck = load_checkpoint(tmp_path / "run")  # written by rank 0 only, with both ranks' RNGs
+    assert ck["step"] == 3 and ck["world_size"] == 2 and len(ck["ranks"]) == 2
+    assert all(torch.equal(ck["model"][k], r0["params"][k]) for k in ck["model"])
+    init = Trainer(make_config(tmp_path / "x", seed=3), tiny_model_config(), data=[]).model
+    assert not all(torch.equal(init.state_dict()[k], ck["model"][k]) for k in ck["model"])
