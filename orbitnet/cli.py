@@ -334,6 +334,164 @@ def _add_train_parser(sub) -> None:
     p.set_defaults(func=_cmd_train)
 
 
+def _torch_device(name: str):
+    import torch
+
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        return torch.device(name)
+    except RuntimeError:
+        raise ValueError(f"--device must be auto, cpu, cuda or cuda:N, got {name!r}") from None
+
+
+def _load_estimator(args):
+    """The PoseEstimator of --checkpoint (or the shipped model); None after printing why not."""
+    from .pose import CheckpointError, PoseEstimator
+
+    try:
+        return PoseEstimator.from_checkpoint(args.checkpoint, device=_torch_device(args.device),
+                                             background=args.background)
+    except CheckpointError as e:
+        print(f"orbitnet: error: {e}", file=sys.stderr)
+        return None
+
+
+def _cmd_compare(args) -> int:
+    est = _load_estimator(args)
+    if est is None:
+        return 1
+    c = est.compare(args.a, args.b)
+    K = c.K
+    print(f"pose difference theta_B - theta_A of B = {args.b} from A = {args.a}")
+    print("degrees, counter-clockwise seen from above, in (-180, 180]:")
+    rows = [(f"orbit bin (paper, delta* = {int(c.delta[0])} of {K})", f"{float(c.degrees[0]):+8.2f}"),
+            ("sub-bin, Fourier fit of M", f"{float(c.degrees_fourier[0]):+8.2f}"),
+            ("sub-bin, parabolic peak of M", f"{float(c.degrees_parabolic[0]):+8.2f}"),
+            ("undirected orbit metric (paper)", f"{float(c.undirected_degrees[0]):8.2f}")]
+    width = max(len(r[0]) for r in rows)
+    for label, value in rows:
+        print(f"  {label:<{width}} {value}")
+    if float(c.amplitude[0]) <= 1e-6:
+        print("orbitnet: warning: the orbit metric is flat (a latent pose near 0): the direction "
+              "is undetermined", file=sys.stderr)
+    if args.plot:
+        from .plots import plot_metric_curve
+
+        out = plot_metric_curve(args.plot, c.curve[0], c,
+                                title=f"{Path(args.a).name} -> {Path(args.b).name}")
+        print(f"metric curve -> {out}")
+    return 0
+
+
+def _cmd_eval(args) -> int:
+    import json
+
+    est = _load_estimator(args)
+    if est is None:
+        return 1
+    from .data import BackgroundPool, find_meshes
+    from .evaluate import angular_error, evaluate_meshes
+    from .render import Renderer
+
+    meshes = find_meshes(args.meshes)
+    backgrounds = None if args.backgrounds == "none" else \
+        BackgroundPool(None if args.backgrounds == "skimage" else args.backgrounds)
+    renderer = Renderer(size=est.image_size, backend=args.backend, device=args.gl_device)
+    info = renderer.info()
+    print(f"orbitnet eval: {len(meshes)} meshes, elevations {', '.join(f'{e:g}' for e in args.elevations)}, "
+          f"{args.views} views each, backgrounds: {backgrounds.source if backgrounds else 'black'}; "
+          f"renderer {info['backend']} ({info['gl_renderer']}); model K={est.K} on {est.device}",
+          file=sys.stderr)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = evaluate_meshes(est, meshes, elevations=args.elevations, backgrounds=backgrounds,
+                                 renderer=renderer, views=args.views, pairs=args.pairs,
+                                 reference=args.reference, reference_azimuth=args.reference_azimuth,
+                                 seed=args.seed, up=args.up, forward=args.forward)
+    for w in caught:
+        print(f"orbitnet: warning: {w.message}", file=sys.stderr)
+    p = result.protocol
+    print(f"relative pose: {p['relative_pairs']} pairs of views of the same mesh and elevation; "
+          f"absolute pose: {p['absolute_views']} views gauged against {p['reference']['mesh']} "
+          f"at {p['reference']['azimuth']:g} degrees")
+    print(result.table())
+    if args.json:
+        doc = result.to_json()
+        doc["checkpoint"] = str(args.checkpoint) if args.checkpoint else "shipped model"
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+        print(f"report -> {args.json}")
+    if args.plots:
+        from . import plots
+
+        out = Path(args.plots)
+        v = result.views
+        written = [plots.plot_orbit(out / "orbit.png", v["f_pose"], v["images"], v["azimuths"], K=est.K,
+                                    title=f"latent orbit: {Path(v['mesh']).name}, elevation {v['elevation']:g}")]
+        for task, data in (("relative", result.relative), ("absolute", result.absolute)):
+            errors = {m: angular_error(data[m], data["true"]) for m in ("bin", "fourier")}
+            written.append(plots.plot_error_histogram(out / f"errors_{task}.png", errors,
+                                                      title=f"{task} pose errors"))
+            written.append(plots.plot_polar_confusion(out / f"confusion_{task}.png", data["true"],
+                                                      data["fourier"], title=f"{task} pose (Fourier estimate)"))
+        print(f"plots -> {', '.join(written)}")
+    return 0
+
+
+def _add_pose_parsers(sub) -> None:
+    model = argparse.ArgumentParser(add_help=False)
+    g = model.add_argument_group("model")
+    g.add_argument("--checkpoint", metavar="CKPT",
+                   help="a checkpoint of `orbitnet train` (file or run folder; default: the model "
+                        "shipped with the package)")
+    g.add_argument("--device", default="auto", metavar="DEV",
+                   help="auto, cpu, cuda or cuda:N for the network (default: auto = CUDA when present)")
+    g.add_argument("--background", type=float, default=0.0, metavar="LEVEL",
+                   help="grey level 0-255 behind transparent pixels of RGBA images (default 0: black, "
+                        "as renders and the paper's padded crops are)")
+
+    p = sub.add_parser("compare", parents=[model], help="signed pose difference between two images",
+                       description="Generate the orbits of two views of a car and compare them with the "
+                                   "orbit metric: prints theta_B - theta_A in degrees (counter-clockwise "
+                                   "seen from above), as the paper's bin estimate and two sub-bin estimates.")
+    p.add_argument("a", metavar="A.png", help="reference view")
+    p.add_argument("b", metavar="B.png", help="test view")
+    p.add_argument("--plot", metavar="OUT.png", help="also plot the orbit metric curve M(delta)")
+    p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("eval", parents=[model], help="evaluate relative and absolute pose on rendered meshes",
+                       description="Render turntables of meshes the model has not seen (random continuous "
+                                   "azimuths, photo backgrounds) and report relative pose over pairs of views "
+                                   "of the same mesh and absolute pose gauged against a synthetic reference: "
+                                   "accuracy-36, within 5 degrees, 24-bin accuracy, within 30 degrees, "
+                                   "median error and the error modes (nearby, other, opposite).")
+    p.add_argument("--meshes", required=True, metavar="DIR", help="folder of held-out meshes (any format "
+                                                                 "assimp reads; ShapeNetCore trees work)")
+    p.add_argument("--elevations", type=_parse_elevations, default=[float(e) for e in range(-10, 51, 10)],
+                   metavar="LIST", help="START:STOP[:STEP] or a comma list (default: -10:50:10)")
+    p.add_argument("--backgrounds", default="skimage", metavar="DIR",
+                   help="photographs behind the test views: a folder, 'skimage' (the photos bundled "
+                        "with scikit-image, the default) or 'none' (black)")
+    p.add_argument("--views", type=_positive_int, default=36, metavar="N",
+                   help="views per mesh and elevation, at random azimuths (default 36)")
+    p.add_argument("--pairs", type=_positive_int, default=None, metavar="N",
+                   help="at most N pairs per mesh and elevation (default: all)")
+    p.add_argument("--reference", metavar="MESH", help="mesh of the synthetic reference view for absolute "
+                                                       "pose (default: a procedural car)")
+    p.add_argument("--reference-azimuth", type=float, default=0.0, metavar="DEG",
+                   help="azimuth of the reference view (default 0: facing its front)")
+    p.add_argument("--seed", type=int, default=0, help="seed of azimuths, backgrounds and pairs (default 0)")
+    p.add_argument("--up", default="auto", help="the files' up axis, e.g. +y (default: per format)")
+    p.add_argument("--forward", default="auto", help="the files' front axis, e.g. -z (default: per format)")
+    p.add_argument("--backend", default="auto", help="GL backend (as for `orbitnet render`; default auto)")
+    p.add_argument("--gl-device", type=int, default=None, metavar="I",
+                   help="EGL device index (default: first hardware GPU)")
+    p.add_argument("--json", metavar="OUT", help="write protocol and reports as JSON")
+    p.add_argument("--plots", metavar="DIR", help="write orbit, error-histogram and confusion plots")
+    p.set_defaults(func=_cmd_eval)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="orbitnet",
@@ -378,6 +536,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.set_defaults(func=_cmd_data_torcs)
 
     _add_train_parser(sub)
+    _add_pose_parsers(sub)
     return parser
 
 

@@ -1,0 +1,95 @@
+"""`orbitnet compare` and `orbitnet eval`: clear errors while no model is shipped, output with --checkpoint."""
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import torch
+
+from orbitnet import pose
+from orbitnet.cli import main
+from orbitnet.model import OrbitNet, OrbitNetConfig
+
+TINY = dict(image_size=32, conv_widths=(4, 8), fc_widths=(16,), id_dim=8)
+
+
+def tiny_model(seed: int = 0) -> OrbitNet:
+    torch.manual_seed(seed)
+    return OrbitNet(OrbitNetConfig(**TINY))
+
+
+def pose_image(theta: float, size: int = 32) -> np.ndarray:
+    img = np.zeros((size, size, 3), np.uint8)
+    img[..., 0] = int(round((theta % 360.0) / 360.0 * 255))
+    img[..., 1] = 128
+    return img
+
+
+def png_size(path) -> tuple:
+    with open(path, "rb") as f:
+        data = f.read(24)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return struct.unpack(">II", data[16:24])
+
+
+# ---- orbitnet compare ---------------------------------------------------------------------------------
+
+def _png(path, theta):
+    from skimage.io import imsave
+
+    imsave(path, pose_image(theta), check_contrast=False)
+    return str(path)
+
+
+def test_cli_compare_without_model(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(pose, "DEFAULT_MODEL", tmp_path / "default.pt")
+    a, b = _png(tmp_path / "a.png", 0), _png(tmp_path / "b.png", 20)
+    assert main(["compare", a, b]) == 1
+    err = capsys.readouterr().err
+    assert "no model is shipped" in err and "orbitnet train" in err and "--checkpoint CKPT" in err
+
+
+def test_cli_compare_with_checkpoint(tmp_path, capsys):
+    model = tiny_model()
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, tmp_path / "m.pt")
+    a, b = _png(tmp_path / "a.png", 0), _png(tmp_path / "b.png", 20)
+    plot = tmp_path / "plots" / "curve.png"
+    assert main(["compare", a, b, "--checkpoint", str(tmp_path / "m.pt"), "--device", "cpu",
+                 "--plot", str(plot)]) == 0
+    out = capsys.readouterr().out
+    assert "theta_B - theta_A" in out and "orbit bin (paper, delta* =" in out and "Fourier" in out
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ---- orbitnet eval ------------------------------------------------------------------------------------
+
+def test_cli_eval_without_model(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(pose, "DEFAULT_MODEL", tmp_path / "default.pt")
+    assert main(["eval", "--meshes", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "no model is shipped" in err and "orbitnet train" in err
+
+
+def test_cli_eval_with_checkpoint(tmp_path, capsys):
+    from orbitnet.meshes import procedural_car
+
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    procedural_car(4).save_ply(meshes / "car4.ply")
+    model = tiny_model()
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, tmp_path / "m.pt")
+    report, plot_dir = tmp_path / "out" / "report.json", tmp_path / "plots"
+    rc = main(["eval", "--meshes", str(meshes), "--checkpoint", str(tmp_path / "m.pt"), "--device", "cpu",
+               "--elevations", "0,30", "--views", "4", "--backgrounds", "none", "--json", str(report),
+               "--plots", str(plot_dir)])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "relative/bin" in out and "absolute/fourier" in out and "acc-36" in out
+    doc = json.loads(report.read_text())
+    assert doc["protocol"]["elevations"] == [0.0, 30.0] and doc["protocol"]["backgrounds"] == "black"
+    assert doc["reports"]["relative"]["bin"]["n"] == 2 * 6 and doc["checkpoint"].endswith("m.pt")
+    for name in ("orbit", "errors_relative", "errors_absolute", "confusion_relative", "confusion_absolute"):
+        png_size(plot_dir / f"{name}.png")
+    assert main(["eval", "--meshes", str(tmp_path / "nothing"), "--checkpoint", str(tmp_path / "m.pt")]) == 2
+    assert "is not a directory" in capsys.readouterr().err
