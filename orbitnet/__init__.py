@@ -5,7 +5,7 @@ that the orbit network (``orbitnet.model``) trains on orbits rendered on demand.
 """
 from ._version import __version__
 
-__all__ = ["__version__", "RenderError", "Renderer"]
+__all__ = ["__version__", "RenderError", "Renderer", "PoseEstimator"]
 
 
 def __getattr__(name):
@@ -14,4 +14,8 @@ def __getattr__(name):
         from . import render
 
         return getattr(render, name)
+    if name == "PoseEstimator":
+        from .pose import PoseEstimator
+
+        return PoseEstimator
     raise AttributeError(f"module 'orbitnet' has no attribute {name!r}")
