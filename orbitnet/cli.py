@@ -222,7 +222,7 @@ def _cmd_train(args) -> int:
 #: Options of `orbitnet train` that are TrainConfig fields of the same name.
 _TRAIN_FIELDS = {"steps", "batch_size", "preset", "lr", "stage", "stage2_start", "meshes",
                  "dataset", "backgrounds", "real", "elevations", "workers", "seed", "log_every",
-                 "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device"}
+                 "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device", "pair_loss"}
 
 
 def _positive_int(text: str) -> int:
@@ -298,6 +298,9 @@ def _add_train_parser(sub) -> None:
                         "views a step); auto = paper on CUDA, cpu otherwise (default: auto)")
     g.add_argument("--steps", type=_positive_int, metavar="N",
                    help=f"total training steps of the run (default: {d['steps']})")
+    g.add_argument("--pair-loss", dest="pair_loss", choices=["circle", "paper"],
+                   help="L_pair on the pose units projected onto the orbit circle (default), or "
+                        "on the raw units as in the paper, which lets the pose collapse to 0")
     g.add_argument("--batch-size", type=_positive_int, metavar="B",
                    help=f"pairs per step and process (default: {d['batch_size']})")
     g.add_argument("--lr", type=float, help=f"initial learning rate (default: {d['lr']:g})")

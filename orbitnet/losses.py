@@ -144,13 +144,24 @@ class PairLoss(nn.Module):
     ----------
     K : int
         Group order.
+    on_circle : float or None
+        ``None``: the paper's term on the raw pose units. A radius ``c``: both units are first
+        projected onto the circle of radius ``c`` (``c f / ||f||``), so the term constrains the
+        angle only, which is what the group relation ``f2 = p^N f1`` says on the orbit circle,
+        and leaves the radius to ``L_radius``. On the raw units a collapse of every pose to the
+        origin lowers ``L_pair`` faster than ``L_radius`` can push back (the pull is about 6x the
+        push at the paper's weights: measured ``||f_pose|| -> 0.002`` within 150 steps), after
+        which the decoder cannot read the pose and nothing about pose is learned.
     """
 
-    def __init__(self, K: int = 36):
+    def __init__(self, K: int = 36, on_circle: Optional[float] = None):
         super().__init__()
         if isinstance(K, bool) or not isinstance(K, int) or K <= 0:
             raise ValueError(f"K must be a positive integer, got {K!r}")
+        if on_circle is not None and not on_circle > 0:
+            raise ValueError(f"on_circle must be a positive radius or None, got {on_circle!r}")
         self.K = K
+        self.on_circle = on_circle
 
     def forward(self, f_pose1: Tensor, f_pose2: Tensor, pose_diff: Union[float, Tensor]) -> Tensor:
         """``(B, 2)``, ``(B, 2)``, ``N`` scalar or ``(B,)`` -> scalar."""
@@ -159,6 +170,11 @@ class PairLoss(nn.Module):
         if f_pose1.shape != f_pose2.shape:
             raise ValueError(f"f_pose1 and f_pose2 must have the same shape, got "
                              f"{tuple(f_pose1.shape)} and {tuple(f_pose2.shape)}")
+        if self.on_circle is not None:
+            def project(f: Tensor) -> Tensor:
+                return self.on_circle * f / torch.linalg.vector_norm(f, dim=1, keepdim=True).clamp_min(1e-6)
+
+            f_pose1, f_pose2 = project(f_pose1), project(f_pose2)  # (B, 2) each, on the circle
         pred = rotate(f_pose1, pose_diff, self.K)  # (B, 2)
         return torch.linalg.vector_norm(f_pose2 - pred, dim=1).mean()
 
@@ -180,10 +196,13 @@ class OrbitLoss(nn.Module):
         ``c``, for ``L_radius``.
     pixel_reduction : {"mean", "sum"}
         See :class:`ReconstructionLoss`.
+    pair_on_circle : bool
+        Compute ``L_pair`` on the units projected onto the circle of radius ``c`` (see
+        :class:`PairLoss`); ``False`` is the paper's raw form.
     """
 
     def __init__(self, weights: Tuple[float, float, float] = STAGE_WEIGHTS[1], K: int = 36,
-                 radius: float = 0.8, pixel_reduction: str = "mean"):
+                 radius: float = 0.8, pixel_reduction: str = "mean", pair_on_circle: bool = False):
         super().__init__()
         if len(weights) != 3 or any(float(w) < 0 for w in weights):
             raise ValueError(f"weights must be three non-negative numbers (beta1, beta2, beta3), "
@@ -191,11 +210,11 @@ class OrbitLoss(nn.Module):
         self.weights = tuple(float(w) for w in weights)
         self.recon = ReconstructionLoss(pixel_reduction)
         self.radius = RadiusLoss(radius)
-        self.pair = PairLoss(K)
+        self.pair = PairLoss(K, on_circle=radius if pair_on_circle else None)
 
     @classmethod
     def for_stage(cls, stage: int, K: int = 36, radius: float = 0.8,
-                  pixel_reduction: str = "mean") -> "OrbitLoss":
+                  pixel_reduction: str = "mean", pair_on_circle: bool = False) -> "OrbitLoss":
         """The paper's weights for training stage 1 (synthetic) or 2 (+ real images).
 
         ``OrbitLoss.for_stage(2, K=cfg.K, radius=cfg.radius)`` for an
@@ -203,7 +222,8 @@ class OrbitLoss(nn.Module):
         """
         if stage not in STAGE_WEIGHTS:
             raise ValueError(f"stage must be one of {sorted(STAGE_WEIGHTS)}, got {stage!r}")
-        return cls(STAGE_WEIGHTS[stage], K=K, radius=radius, pixel_reduction=pixel_reduction)
+        return cls(STAGE_WEIGHTS[stage], K=K, radius=radius, pixel_reduction=pixel_reduction,
+                   pair_on_circle=pair_on_circle)
 
     def forward(self, output: OrbitNetOutput, target1: Optional[Tensor] = None,
                 target2: Optional[Tensor] = None, has_target: Optional[Tensor] = None,

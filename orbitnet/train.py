@@ -143,6 +143,10 @@ class TrainConfig:
         Also write TensorBoard event files when ``torch.utils.tensorboard`` imports.
     plots : bool
         Write the PNG plots (every ``sample_every`` steps and at the end).
+    pair_loss : {"circle", "paper"}
+        ``L_pair`` on the pose units projected onto the orbit circle (default), or on the raw
+        units as the paper writes it, with which the pose collapses to the origin on this
+        budget (see :class:`orbitnet.losses.PairLoss`).
     """
 
     steps: int = 15000
@@ -171,6 +175,7 @@ class TrainConfig:
     progress: bool = True
     tensorboard: bool = True
     plots: bool = True
+    pair_loss: str = "circle"
 
     def __post_init__(self) -> None:
         self.elevations = tuple(float(e) for e in self.elevations)
@@ -195,6 +200,8 @@ class TrainConfig:
         for name in ("log_every", "sample_every", "checkpoint_every"):
             integer(name, 0)
         integer("keep_checkpoints", 0)
+        if self.pair_loss not in ("circle", "paper"):
+            raise ValueError(f"pair_loss must be 'circle' or 'paper', got {self.pair_loss!r}")
         if self.preset not in ("auto", "paper", "cpu"):
             raise ValueError(f"preset must be 'auto', 'paper' or 'cpu', got {self.preset!r}")
         for name, low_open in (("lr", 0.0), ("rmsprop_eps", 0.0)):
@@ -532,11 +539,12 @@ def _set_rng_state(state: Dict[str, Any]) -> None:
 class _Objective(nn.Module):
     """The loss of one step: the model on the rendered pairs, and on real pairs in stage 2."""
 
-    def __init__(self, model: OrbitNet):
+    def __init__(self, model: OrbitNet, pair_loss: str = "circle"):
         super().__init__()
         self.model = model
         cfg = model.config
-        self.losses = nn.ModuleList([OrbitLoss.for_stage(s, K=cfg.K, radius=cfg.radius)
+        self.losses = nn.ModuleList([OrbitLoss.for_stage(s, K=cfg.K, radius=cfg.radius,
+                                                         pair_on_circle=pair_loss == "circle")
                                      for s in (1, 2)])
 
     def forward(self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
@@ -707,7 +715,7 @@ class Trainer:
         np.random.seed(rank_seed % 2**32)
         random.seed(rank_seed)
 
-        objective = _Objective(self.model).to(self.device)
+        objective = _Objective(self.model, self.config.pair_loss).to(self.device)
         if self.dist.enabled:
             from torch.nn.parallel import DistributedDataParallel
 

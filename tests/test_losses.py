@@ -216,3 +216,21 @@ def test_few_steps_on_fixed_batch_reduce_total_loss():
     assert last["total"] < 0.7 * first["total"]
     assert last["recon"] < 0.7 * first["recon"]
     assert last["pair"] < first["pair"]
+
+
+def test_pair_loss_on_the_circle_constrains_the_angle_only():
+    from orbitnet.losses import PairLoss
+
+    f1 = torch.tensor([[0.1, 0.0], [0.5, 0.0]])
+    f2 = torch.tensor([[0.0, 2.0], [-0.3, 0.0]])
+    N = torch.tensor([9.0, 9.0])  # 90 degrees at K = 36
+    raw = PairLoss(36)(f1, f2, N)
+    circle = PairLoss(36, on_circle=0.8)(f1, f2, N)
+    # Pair 0 agrees in angle (raw error 1.9), pair 1 is 90 degrees off: 0.8 * sqrt(2) on the circle.
+    expected_raw = (1.9 + torch.linalg.vector_norm(torch.tensor([-0.3, -0.5]))) / 2
+    assert torch.allclose(raw, expected_raw, atol=1e-5)
+    assert torch.allclose(circle, torch.tensor(0.8 * 2 ** 0.5 / 2), atol=1e-5)
+    # Scaling the poses towards the origin cannot lower it (no collapse incentive).
+    assert torch.allclose(PairLoss(36, on_circle=0.8)(0.01 * f1, 0.01 * f2, N), circle, atol=1e-4)
+    with pytest.raises(ValueError, match="on_circle must be a positive radius or None"):
+        PairLoss(36, on_circle=0.0)

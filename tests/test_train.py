@@ -69,9 +69,13 @@ def test_loss_falls_and_logs_are_written(tmp_path):
     assert (result.step, result.stopped_by, result.exit_code) == (30, None, 0)
     total = [r["total"] for r in t.history]
     recon = [r["recon"] for r in t.history]
+    radius = [r["radius"] for r in t.history]
     assert len(total) == 30
-    assert sum(total[-5:]) / 5 < 0.97 * sum(total[:5]) / 5
-    assert sum(recon[-5:]) < sum(recon[:5])
+    # The first steps fit the reconstruction and put the poses on the circle; the pair term (on
+    # the circle, angles only) needs far more steps to move, so the total falls only a little.
+    assert sum(recon[-5:]) < 0.97 * sum(recon[:5])
+    assert sum(radius[-5:]) < sum(radius[:5])
+    assert sum(total[-5:]) < sum(total[:5])
     # One CSV row per log step, with the header.
     lines = (tmp_path / "metrics.csv").read_text().splitlines()
     assert lines[0].startswith("step,stage,lr,total,recon,radius,pair")
