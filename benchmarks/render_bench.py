@@ -49,7 +49,8 @@ sys.path.insert(0, str(REPO))
 from orbitnet import meshes  # noqa: E402
 from orbitnet.render import Renderer  # noqa: E402
 
-DEFAULT_MESH = "/work/shared/data/torcs-cars/car1-trb1/car1-trb1.acc"
+# The TORCS cars lie in ../shared beside the repository (see DESIGN.md).
+DEFAULT_MESH = str(Path(__file__).resolve().parents[2] / "shared" / "data" / "torcs-cars" / "car1-trb1" / "car1-trb1.acc")
 SIZE, K, BATCH, ELEVATION = 64, 36, 16, 20.0
 DISTANCE, FOV = 3.0, 40.0
 VIEWS = BATCH * K  # 576 views a repetition, for every method
@@ -528,7 +529,8 @@ def main() -> int:
 
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.platform()}; "
           f"load average {os.getloadavg()[0]:.2f} at start")
-    print(f"orbitnet: {_git_state()}")
+    print(f"orbitnet: {_git_state()}; LP_NUM_THREADS={os.environ.get('LP_NUM_THREADS', 'unset')} "
+          f"(llvmpipe's rasteriser threads, shared by both renderers of this process)")
     print(f"numpy {np.__version__}; views {SIZE}x{SIZE}, K={K}, batch {BATCH}, elevation {ELEVATION:g}, "
           f"{VIEWS} views a repetition; repetitions {reps} after one warm-up")
     print(f"orbitnet: backend {ours_info['backend']} ({ours_info.get('device')}), "
@@ -561,7 +563,7 @@ def main() -> int:
                                                              if worst > 0.1 else " (idle machine)"))
     if args.json:
         doc = {"machine": {"cores": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()},
-               "git": _git_state(),
+               "git": _git_state(), "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
                "orbitnet": ours_info, "pyrender": pinfo, "pyrender_skipped": skipped,
                "config": {"size": SIZE, "K": K, "batch": BATCH, "elevation": ELEVATION, "views_per_rep": VIEWS,
                           "repetitions": reps, "quick": args.quick},
