@@ -13,7 +13,8 @@ Prints views/s at 64x64, K=36 azimuths, batch 16, elevation 20 degrees, for a TO
   (pyrender has no batching). pyrender 0.1.45 always draws into a 4x multisampled framebuffer (there
   is no option to turn it off), so its default row is 4x MSAA; a second row patches the sample count
   to 0 (no anti-aliasing) for the like-for-like comparison with ``supersample=1``. pyrender culls
-  back faces by default and orbitnet does not, so both are also measured with ``SKIP_CULL_FACES``.
+  back faces by default and orbitnet does not by default, so pyrender is also measured with
+  ``SKIP_CULL_FACES`` and orbitnet batched also with ``cull_backfaces=True``.
   A silhouette check (no AA, no culling) confirms both renderers draw the same pixels.
 
 Each figure is ``repetitions x 576 views`` divided by the total time of those repetitions, after
@@ -428,8 +429,8 @@ def bench_mesh(label: str, load_ours, baseline: BaselineMesh, renderers: dict, p
 
     if pyb is not None:
         poses = [rot_z(az) for az in azimuths]
-        # pyrender's default culls back faces; orbitnet draws both sides (TORCS winding is not
-        # trusted), so the no-culling rows are the like-for-like amount of raster work.
+        # pyrender's default culls back faces; orbitnet's default draws both sides (TORCS winding is
+        # not trusted), so the no-culling rows are the like-for-like amount of raster work.
         for cull in (True, False):
             flags = pyb.pyrender.RenderFlags.NONE if cull else pyb.pyrender.RenderFlags.SKIP_CULL_FACES
             for msaa in (True, False):
@@ -541,7 +542,8 @@ def main() -> int:
         import pyrender
         print(f"pyrender {pyrender.__version__}: PYOPENGL_PLATFORM={pinfo['platform']}, GL_RENDERER {pinfo['gl_renderer']}, "
               f"GL {pinfo['gl_version']}, main framebuffer {pinfo.get('samples')} samples (hard-coded 4x MSAA); "
-              f"back-face culling on by default (orbitnet does not cull: rows without it use SKIP_CULL_FACES); "
+              f"back-face culling on by default (rows without it use SKIP_CULL_FACES; orbitnet culls only "
+              f"with cull_backfaces=True); "
               f"each render() reads back RGB + depth")
         if pyb.patched_infty:
             print(f"(numpy {np.__version__} has no np.infty, which pyrender 0.1.45 uses: aliased to np.inf at runtime)")
