@@ -48,6 +48,28 @@ MESH_SUFFIXES = {".obj", ".gltf", ".glb", ".ac", ".acc", ".ac3d", ".ply", ".fbx"
                  ".off", ".blend", ".x", ".lwo", ".ms3d", ".b3d", ".3mf"}
 
 
+def read_rgb(path: str | os.PathLike) -> np.ndarray:
+    """An image file as uint8 (H, W, 3): grey expanded, alpha dropped, other depths rescaled.
+
+    Raises
+    ------
+    ValueError
+        When the file cannot be read, naming it.
+    """
+    from skimage.io import imread
+
+    try:
+        img = np.asarray(imread(path))
+    except Exception as e:  # any decoder failure: say which file
+        raise ValueError(f"{path}: cannot read image: {e}") from None
+    if img.ndim == 2:
+        img = np.repeat(img[..., None], 3, axis=2)
+    img = img[..., :3]
+    if img.dtype != np.uint8:
+        img = (np.clip(img.astype(np.float64) / max(1e-12, float(img.max())), 0, 1) * 255 + 0.5).astype(np.uint8)
+    return img
+
+
 def _batch_rng(seed: int, rank: int, index: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), int(rank), int(index)])
 
@@ -97,17 +119,10 @@ class BackgroundPool:
         if i in self._cache:
             self._cache.move_to_end(i)
             return self._cache[i]
-        from skimage.io import imread
-
         try:
-            img = np.asarray(imread(self.paths[i]))
-        except Exception as e:  # unreadable file in a user folder: say which one
-            raise ValueError(f"backgrounds: cannot read {self.paths[i]}: {e}") from None
-        if img.ndim == 2:
-            img = np.repeat(img[..., None], 3, axis=2)
-        img = img[..., :3]
-        if img.dtype != np.uint8:
-            img = (np.clip(img.astype(np.float64) / max(1e-12, float(img.max())), 0, 1) * 255).astype(np.uint8)
+            img = read_rgb(self.paths[i])
+        except ValueError as e:  # an unreadable file in a user folder
+            raise ValueError(f"backgrounds: {e}") from None
         self._cache[i] = img
         if len(self._cache) > self._cache_size:
             self._cache.popitem(last=False)
@@ -507,15 +522,8 @@ def load_real_image(path: str | os.PathLike, size: int) -> torch.Tensor:
     -------
     Tensor, float32, (3, size, size) in [0, 1]
     """
-    from skimage.io import imread
-
-    try:
-        img = np.asarray(imread(path))
-    except Exception as e:
-        raise ValueError(f"{path}: cannot read image: {e}") from None
-    if img.ndim == 2:
-        img = np.repeat(img[..., None], 3, axis=2)
-    t = torch.from_numpy(np.ascontiguousarray(img[..., :3])).permute(2, 0, 1)[None].float() / 255.0
+    img = read_rgb(path)
+    t = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1)[None].float() / 255.0
     h, w = t.shape[-2:]
     scale = size / max(h, w)
     nh, nw = max(1, round(h * scale)), max(1, round(w * scale))

@@ -92,18 +92,9 @@ PathLike = Union[str, os.PathLike]
 # --------------------------------------------------------------------------------------------
 
 def _imread_rgb(path: PathLike) -> np.ndarray:
-    from skimage.io import imread
+    from .data import read_rgb
 
-    try:
-        img = np.asarray(imread(path))
-    except Exception as e:
-        raise ValueError(f"{path}: cannot read image: {e}") from None
-    if img.ndim == 2:
-        img = np.repeat(img[..., None], 3, axis=2)
-    img = img[..., :3]
-    if img.dtype != np.uint8:
-        img = (np.clip(img.astype(np.float64) / max(1e-12, float(img.max())), 0, 1) * 255 + 0.5).astype(np.uint8)
-    return img
+    return read_rgb(path)
 
 
 def crop_to_square(image: np.ndarray, box: Optional[Sequence[float]], size: int) -> torch.Tensor:

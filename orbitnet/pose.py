@@ -189,6 +189,18 @@ def orbit_distance(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> Ten
     return torch.minimum(d, torch.remainder(K - d, K))
 
 
+def _as_curves(curve: ArrayLike) -> Tensor:
+    """Metric curves as a float tensor (N, K), K >= 3; a single (K,) curve becomes N = 1."""
+    m = curve if isinstance(curve, Tensor) else torch.as_tensor(np.asarray(curve))
+    if not m.is_floating_point():
+        m = m.to(torch.get_default_dtype())
+    if m.dim() == 1:
+        m = m.unsqueeze(0)
+    if m.dim() != 2 or m.shape[1] < 3:
+        raise ValueError(f"curve must have shape (N, K) or (K,) with K >= 3 samples, got {tuple(m.shape)}")
+    return m
+
+
 def fit_sinusoid(curve: ArrayLike) -> Tuple[Tensor, Tensor, Tensor]:
     """Least-squares fit ``M(delta) = c + A cos(delta * 2 pi / K - phi)`` to K equally spaced samples.
 
@@ -205,13 +217,7 @@ def fit_sinusoid(curve: ArrayLike) -> Tuple[Tensor, Tensor, Tensor]:
         ``c``, ``A >= 0`` and ``phi`` in ``(-pi, pi]`` (radians); the fitted peak lies at
         ``delta = phi * K / (2 pi)`` (mod K).
     """
-    m = curve if isinstance(curve, Tensor) else torch.as_tensor(np.asarray(curve))
-    if not m.is_floating_point():
-        m = m.to(torch.get_default_dtype())
-    if m.dim() == 1:
-        m = m.unsqueeze(0)
-    if m.dim() != 2 or m.shape[1] < 3:
-        raise ValueError(f"curve must have shape (N, K) or (K,) with K >= 3 samples, got {tuple(m.shape)}")
+    m = _as_curves(curve)  # (N, K)
     K = m.shape[1]
     w = torch.arange(K, device=m.device, dtype=m.dtype) * (2.0 * math.pi / K)  # (K,)
     s = (m * torch.sin(w)).sum(1) * (2.0 / K)  # (N,): A sin(phi)
@@ -232,13 +238,7 @@ def parabolic_peak(curve: ArrayLike) -> Tensor:
         ``argmax + offset`` with ``offset`` in ``[-0.5, 0.5]`` (0 where the three samples are
         flat), in samples; may be negative or exceed ``K - 1`` by less than 0.5.
     """
-    m = curve if isinstance(curve, Tensor) else torch.as_tensor(np.asarray(curve))
-    if not m.is_floating_point():
-        m = m.to(torch.get_default_dtype())
-    if m.dim() == 1:
-        m = m.unsqueeze(0)
-    if m.dim() != 2 or m.shape[1] < 3:
-        raise ValueError(f"curve must have shape (N, K) or (K,) with K >= 3 samples, got {tuple(m.shape)}")
+    m = _as_curves(curve)  # (N, K)
     K = m.shape[1]
     i = m.argmax(1, keepdim=True)  # (N, 1)
     y0 = m.gather(1, i)
