@@ -17,7 +17,6 @@ Each DataLoader worker creates its own renderer lazily, after the fork.
 from __future__ import annotations
 
 import csv
-import math
 import os
 import warnings
 from collections import OrderedDict
@@ -491,7 +490,7 @@ class StaticOrbitData(_PairStream):
         steps = self._steps(rng)
         keys = [self.pairs[int(i)] for i in rng.integers(len(self.pairs), size=B)]
         k = rng.integers(K, size=(2, B))
-        first, second, t1, t2 = [], [], [], []
+        first, second = [], []
         for b, key in enumerate(keys):
             orbit = self._orbit(key)  # (K, H, W, 4)
             first.append(orbit[(k[0, b] + np.concatenate([[0], steps])) % K])
@@ -515,6 +514,38 @@ class StaticOrbitData(_PairStream):
             has_target=torch.ones(B, dtype=torch.bool))
 
 
+def fit_square(x: torch.Tensor, size: int, fill: torch.Tensor | None = None) -> torch.Tensor:
+    """Resize images so the longest side is ``size`` and centre them on a square (paper 3.4).
+
+    Parameters
+    ----------
+    x : Tensor, float, (N, 3, H, W) in [0, 1]
+    size : int
+    fill : Tensor (3,), optional
+        Colour of the padding (default black, the paper's zero padding).
+
+    Returns
+    -------
+    Tensor, float, (N, 3, size, size)
+    """
+    h, w = x.shape[-2:]
+    if h == size and w == size:
+        return x
+    scale = size / max(h, w)
+    nh, nw = max(1, round(h * scale)), max(1, round(w * scale))
+    if scale < 1:
+        x = F.interpolate(x, size=(nh, nw), mode="area")
+    else:
+        x = F.interpolate(x, size=(nh, nw), mode="bilinear", align_corners=False)
+    if fill is None:
+        out = x.new_zeros(x.shape[0], 3, size, size)
+    else:
+        out = fill.to(x).view(1, 3, 1, 1).expand(x.shape[0], 3, size, size).clone()
+    y0, x0 = (size - nh) // 2, (size - nw) // 2
+    out[:, :, y0:y0 + nh, x0:x0 + nw] = x.clamp(0.0, 1.0)
+    return out
+
+
 def load_real_image(path: str | os.PathLike, size: int) -> torch.Tensor:
     """A photograph resized so its longest side is ``size`` and zero-padded square (paper 3.4).
 
@@ -522,17 +553,8 @@ def load_real_image(path: str | os.PathLike, size: int) -> torch.Tensor:
     -------
     Tensor, float32, (3, size, size) in [0, 1]
     """
-    img = read_rgb(path)
-    t = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1)[None].float() / 255.0
-    h, w = t.shape[-2:]
-    scale = size / max(h, w)
-    nh, nw = max(1, round(h * scale)), max(1, round(w * scale))
-    t = F.interpolate(t, size=(nh, nw), mode="area" if scale < 1 else "bilinear",
-                      **({} if scale < 1 else {"align_corners": False}))[0]
-    out = torch.zeros(3, size, size)
-    y, x = (size - nh) // 2, (size - nw) // 2
-    out[:, y:y + nh, x:x + nw] = t.clamp(0, 1)
-    return out
+    t = torch.from_numpy(np.ascontiguousarray(read_rgb(path))).permute(2, 0, 1)[None].float() / 255.0
+    return fit_square(t, size)[0]
 
 
 class RealPairData(_PairStream):

@@ -75,7 +75,6 @@ from typing import Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 __all__ = ["EPFLSequence", "EPFLSample", "EPFLCars", "Pascal3DObject", "Pascal3DCars",
            "crop_to_square", "load_crops", "average_viewpoint_precision", "EPFL_TRAIN", "EPFL_TEST"]
@@ -118,18 +117,10 @@ def crop_to_square(image: np.ndarray, box: Optional[Sequence[float]], size: int)
         if x1 <= x0 or y1 <= y0:
             raise ValueError(f"box {tuple(box)} does not overlap the {w}x{h} image")
         image = image[y0:y1, x0:x1]
+    from .data import fit_square
+
     t = torch.from_numpy(np.ascontiguousarray(image)).permute(2, 0, 1)[None].float() / 255.0
-    ch, cw = t.shape[-2:]
-    scale = size / max(ch, cw)
-    nh, nw = max(1, round(ch * scale)), max(1, round(cw * scale))
-    if scale < 1:
-        t = F.interpolate(t, size=(nh, nw), mode="area")
-    else:
-        t = F.interpolate(t, size=(nh, nw), mode="bilinear", align_corners=False)
-    out = torch.zeros(3, size, size)
-    oy, ox = (size - nh) // 2, (size - nw) // 2
-    out[:, oy:oy + nh, ox:ox + nw] = t[0].clamp(0.0, 1.0)
-    return out
+    return fit_square(t, size)[0].clamp(0.0, 1.0)
 
 
 def load_crops(samples: Iterable, size: int = 64, crop: bool = True) -> torch.Tensor:

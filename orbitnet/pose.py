@@ -49,9 +49,9 @@ from typing import Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import Tensor
 
+from .data import fit_square
 from .model import OrbitNet, OrbitNetConfig, rotation
 
 __all__ = ["DEFAULT_MODEL", "ModelNotFoundError", "CheckpointError", "OrbitComparison",
@@ -411,23 +411,6 @@ def _to_float_chw(x: ArrayLike, premultiplied: bool) -> Tuple[Tensor, Optional[T
     return rgb, alpha
 
 
-def _fit_square(x: Tensor, size: int, fill: Tensor) -> Tensor:
-    """Resize (N, 3, H, W) so the longest side is ``size``, centre it on a ``fill`` square (paper 3.4)."""
-    h, w = x.shape[-2:]
-    if h == size and w == size:
-        return x
-    scale = size / max(h, w)
-    nh, nw = max(1, round(h * scale)), max(1, round(w * scale))
-    if scale < 1:
-        x = F.interpolate(x, size=(nh, nw), mode="area")
-    else:
-        x = F.interpolate(x, size=(nh, nw), mode="bilinear", align_corners=False)
-    out = fill.view(1, 3, 1, 1).expand(x.shape[0], 3, size, size).clone()
-    y0, x0 = (size - nh) // 2, (size - nw) // 2
-    out[:, :, y0:y0 + nh, x0:x0 + nw] = x.clamp(0.0, 1.0)
-    return out
-
-
 def _background(background) -> Tensor:
     b = torch.as_tensor(np.asarray(background, dtype=np.float32)).flatten()
     if b.numel() == 1:
@@ -497,7 +480,7 @@ def prepare_images(images: ImageInput, size: int, background=0.0,
         rgb, alpha = _to_float_chw(item, premultiplied)  # (n, 3, h, w), (n, 1, h, w) or None
         if alpha is not None:
             rgb = rgb + (1.0 - alpha) * fill.view(1, 3, 1, 1)
-        out.append(_fit_square(rgb, size, fill))
+        out.append(fit_square(rgb, size, fill))
     return torch.cat(out).contiguous(), single
 
 
