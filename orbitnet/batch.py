@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Optional
 
-import torch
 from torch import Tensor
 
 __all__ = ["OrbitBatch"]
