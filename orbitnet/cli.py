@@ -139,10 +139,14 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_data_torcs(args) -> int:
-    from .torcs import extract_torcs
+    from .torcs import HELD_OUT_CARS, extract_torcs
 
+    test = None
+    if args.split is not None:
+        test = HELD_OUT_CARS if args.split == "default" else tuple(
+            n.strip() for n in args.split.split(",") if n.strip())
     try:
-        files = extract_torcs(args.dest, deb=args.deb)
+        files = extract_torcs(args.dest, deb=args.deb, test=test)
     except RuntimeError as e:
         print(f"orbitnet: error: {e}", file=sys.stderr)
         return 1
@@ -183,8 +187,13 @@ def _cmd_train(args) -> int:
     main_rank = trainer.dist.is_main
     cfg, mcfg = trainer.config, trainer.model.config
     if main_rank:
-        source = (f"static dataset {cfg.dataset}" if cfg.dataset else
-                  f"live rendering of {cfg.meshes or 'the built-in procedural cars'}")
+        if cfg.dataset:
+            source = f"static dataset {cfg.dataset}"
+        elif cfg.meshes and cfg.procedural:
+            source = (f"live rendering of {cfg.meshes} ({cfg.mesh_share:.0%} of pairs) and "
+                      f"{cfg.procedural} procedural cars")
+        else:
+            source = f"live rendering of {cfg.meshes or 'the built-in procedural cars'}"
         views = mcfg.decode_views or mcfg.K
         print(f"orbitnet train: {source}; {trainer.dist.world_size} process(es) on "
               f"{trainer.device}; network {list(mcfg.conv_widths)} decoding {views} of "
@@ -221,7 +230,8 @@ def _cmd_train(args) -> int:
 #: Options of `orbitnet train` that are TrainConfig fields of the same name.
 _TRAIN_FIELDS = {"steps", "batch_size", "preset", "lr", "stage", "stage2_start", "meshes",
                  "dataset", "backgrounds", "real", "elevations", "workers", "seed", "log_every",
-                 "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device", "pair_loss"}
+                 "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device", "pair_loss",
+                 "anchor_weight", "procedural", "mesh_share"}
 
 
 def _positive_int(text: str) -> int:
@@ -289,6 +299,13 @@ def _add_train_parser(sub) -> None:
     g.add_argument("--elevations", type=_parse_elevations, metavar="LIST",
                    help="camera elevations of live-rendered pairs, START:STOP[:STEP] or a "
                         "comma list (default: -10:50:10)")
+    g.add_argument("--procedural", type=_non_negative_int, metavar="N",
+                   help="built-in procedural cars in the mesh set (default: 256 without "
+                        "--meshes, none with it); with --meshes, pairs come from the files with "
+                        "probability --mesh-share and from the procedural cars otherwise")
+    g.add_argument("--mesh-share", dest="mesh_share", type=float, metavar="P",
+                   help="share of pairs drawn from --meshes when --procedural is also given "
+                        "(default: 0.5)")
     g.add_argument("--workers", type=_non_negative_int, metavar="W",
                    help=f"DataLoader worker processes per rank (default: {d['workers']})")
     g = p.add_argument_group("training")
@@ -300,6 +317,10 @@ def _add_train_parser(sub) -> None:
     g.add_argument("--pair-loss", dest="pair_loss", choices=["circle", "paper"],
                    help="L_pair on the pose units projected onto the orbit circle (default), or "
                         "on the raw units as in the paper, which lets the pose collapse to 0")
+    g.add_argument("--anchor-weight", dest="anchor_weight", type=float, metavar="W",
+                   help="weight of the anchor term, not in the paper: the pose unit of a "
+                        "rendered input pulled to its known azimuth on the orbit circle; it "
+                        "fixes the orbit's phase and speeds pose learning (default: 0, off)")
     g.add_argument("--batch-size", type=_positive_int, metavar="B",
                    help=f"pairs per step and process (default: {d['batch_size']})")
     g.add_argument("--lr", type=float, help=f"initial learning rate (default: {d['lr']:g})")
@@ -535,6 +556,10 @@ def build_parser() -> argparse.ArgumentParser:
                                     "from the installed torcs-data, a given .deb, or 'apt-get download'.")
     t.add_argument("dest", metavar="DIR")
     t.add_argument("--deb", help="an already downloaded torcs-data_*.deb")
+    t.add_argument("--split", nargs="?", const="default", metavar="CARS",
+                   help="put the named cars (comma list; without a list, the five held out from "
+                        "the shipped model: 155-DTM, acura-nsx-sz, baja-bug, car1-trb1, p406) "
+                        "in DIR/test and the others in DIR/train")
     t.set_defaults(func=_cmd_data_torcs)
 
     _add_train_parser(sub)

@@ -310,8 +310,12 @@ class LiveOrbitData(_PairStream):
     meshes : None, str, PathLike or sequence
         None: ``procedural`` built-in cars. A folder: every mesh under it (:func:`find_meshes`).
         A sequence of paths or :class:`orbitnet.meshes.Mesh` objects.
-    procedural : int
-        Number of distinct procedural cars when ``meshes`` is None.
+    procedural : int or None
+        Number of distinct built-in procedural cars: by default 256 when ``meshes`` is None and
+        none when meshes are given. Meshes and procedural cars together: each pair's object is
+        drawn from the meshes with probability ``mesh_share``, else from the procedural cars.
+    mesh_share : float
+        See ``procedural``.
     elevations : sequence of float
         The elevation set, degrees (the paper's -10..50 by default); one is drawn per pair.
     continuous : bool
@@ -336,7 +340,7 @@ class LiveOrbitData(_PairStream):
     """
 
     def __init__(self, batch_size: int = 16, K: int = 36, steps_per_batch: int | None = 8, size: int = 64,
-                 meshes=None, procedural: int = 256, elevations: Sequence[float] = PAPER_ELEVATIONS,
+                 meshes=None, procedural: int | None = None, mesh_share: float = 0.5, elevations: Sequence[float] = PAPER_ELEVATIONS,
                  continuous: bool = True, backgrounds: str | os.PathLike | None = None,
                  background_prob: float = 1.0, lighting_jitter: float = 0.5, color_jitter: float = 0.15,
                  seed: int = 0, rank: int = 0, world_size: int = 1, backend: str = "auto",
@@ -353,12 +357,14 @@ class LiveOrbitData(_PairStream):
                 raise ValueError(f"{name} must be within [0, 1], got {v}")
         if not 0.0 <= color_jitter < 1.0:
             raise ValueError(f"color_jitter must be within [0, 1), got {color_jitter}")
-        if meshes is None:
-            if procedural < 1:
-                raise ValueError(f"procedural must be at least 1, got {procedural}")
-            self.sources = [("procedural", i) for i in range(int(procedural))]
-            self.mesh_names = [f"procedural car {i}" for i in range(int(procedural))]
-        else:
+        if procedural is None:
+            procedural = 256 if meshes is None else 0
+        if isinstance(procedural, bool) or not isinstance(procedural, (int, np.integer)) or procedural < 0:
+            raise ValueError(f"procedural must be a non-negative integer, got {procedural!r}")
+        if not 0.0 < mesh_share < 1.0:
+            raise ValueError(f"mesh_share must be within (0, 1), got {mesh_share}")
+        self.sources, self.mesh_names = [], []
+        if meshes is not None:
             if isinstance(meshes, (str, os.PathLike)):
                 meshes = find_meshes(meshes)
             self.sources = [Path(m) if isinstance(m, (str, os.PathLike)) else m for m in meshes]
@@ -368,6 +374,12 @@ class LiveOrbitData(_PairStream):
                 if isinstance(s, Path) and not s.is_file():
                     raise ValueError(f"meshes: {s}: no such file")
             self.mesh_names = [str(s) if isinstance(s, Path) else getattr(s, "name", "mesh") for s in self.sources]
+        self.n_files = len(self.sources)
+        self.sources += [("procedural", i) for i in range(int(procedural))]
+        self.mesh_names += [f"procedural car {i}" for i in range(int(procedural))]
+        if not self.sources:
+            raise ValueError("no meshes: give meshes or procedural >= 1")
+        self.mesh_share = float(mesh_share)
         self.size, self.continuous = int(size), bool(continuous)
         self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
         self.background_prob = float(background_prob)
@@ -407,8 +419,14 @@ class LiveOrbitData(_PairStream):
         B, K = self.batch_size, self.K
         steps = self._steps(rng)
         refs = []
+        n_files, n_proc = self.n_files, len(self.sources) - self.n_files
         while len(refs) < B:  # meshes that fail to load are skipped (with a warning)
-            ref = self._cache.get(int(rng.integers(len(self.sources))))
+            if n_files and n_proc:  # both kinds: files with probability mesh_share
+                i = (int(rng.integers(n_files)) if rng.random() < self.mesh_share
+                     else n_files + int(rng.integers(n_proc)))
+            else:
+                i = int(rng.integers(len(self.sources)))
+            ref = self._cache.get(i)
             if ref is not None:
                 refs.append(ref)
         elevation = rng.choice(self.elevations, size=B)

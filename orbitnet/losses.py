@@ -15,7 +15,7 @@ from torch import Tensor, nn
 
 from orbitnet.model import OrbitNetOutput, rotate
 
-__all__ = ["ReconstructionLoss", "RadiusLoss", "PairLoss", "OrbitLoss", "STAGE_WEIGHTS"]
+__all__ = ["ReconstructionLoss", "RadiusLoss", "PairLoss", "AnchorLoss", "OrbitLoss", "STAGE_WEIGHTS"]
 
 #: Loss weights ``(beta1, beta2, beta3)`` for (recon, radius, pair), per training stage.
 STAGE_WEIGHTS: Dict[int, Tuple[float, float, float]] = {1: (100.0, 1.0, 3.0),
@@ -179,6 +179,40 @@ class PairLoss(nn.Module):
         return torch.linalg.vector_norm(f_pose2 - pred, dim=1).mean()
 
 
+class AnchorLoss(nn.Module):
+    """``L_anchor = ||f_pose - c (cos theta, sin theta)||_2``, averaged over inputs.
+
+    Not in the paper: an optional term for rendered inputs, whose azimuth ``theta`` in the
+    canonical frame (front +x, azimuth 0 facing the front) is known exactly. The paper's
+    constraints fix the latent orbit only up to a global rotation (its phase); this term fixes
+    the phase at ``f_pose(theta) = c (cos theta, sin theta)``, and it gives the encoder a direct
+    pose signal from the first step, which the pair and reconstruction terms give only once
+    the decoder reads the pose. Relative pose from orbits (the orbit metric) works the same
+    with or without it.
+
+    Parameters
+    ----------
+    radius : float
+        ``c``, the radius of the latent orbit circle.
+    """
+
+    def __init__(self, radius: float = 0.8):
+        super().__init__()
+        if not 0.0 < float(radius) < 1.0:
+            raise ValueError(f"radius must be within (0, 1), got {radius!r}")
+        self.radius = float(radius)
+
+    def forward(self, f_pose: Tensor, theta: Tensor) -> Tensor:
+        """``f_pose``: ``(B, 2)``, ``theta``: ``(B,)`` degrees -> scalar."""
+        _check_pose("f_pose", f_pose)
+        if not isinstance(theta, Tensor) or theta.shape != f_pose.shape[:1]:
+            shape = tuple(theta.shape) if isinstance(theta, Tensor) else type(theta).__name__
+            raise ValueError(f"theta must be a tensor of shape (B,) = ({f_pose.shape[0]},), got {shape}")
+        a = torch.deg2rad(theta.to(f_pose))
+        target = self.radius * torch.stack([torch.cos(a), torch.sin(a)], dim=1)  # (B, 2)
+        return torch.linalg.vector_norm(f_pose - target, dim=1).mean()
+
+
 class OrbitLoss(nn.Module):
     """``beta1 * L_recon + beta2 * L_radius + beta3 * L_pair`` on an :class:`OrbitNetOutput`.
 
@@ -199,10 +233,14 @@ class OrbitLoss(nn.Module):
     pair_on_circle : bool
         Compute ``L_pair`` on the units projected onto the circle of radius ``c`` (see
         :class:`PairLoss`); ``False`` is the paper's raw form.
+    anchor_weight : float
+        ``beta4`` of the optional :class:`AnchorLoss` on inputs with known azimuths (0: off, as in
+        the paper). It is applied only when :meth:`forward` gets the azimuths.
     """
 
     def __init__(self, weights: Tuple[float, float, float] = STAGE_WEIGHTS[1], K: int = 36,
-                 radius: float = 0.8, pixel_reduction: str = "mean", pair_on_circle: bool = False):
+                 radius: float = 0.8, pixel_reduction: str = "mean", pair_on_circle: bool = False,
+                 anchor_weight: float = 0.0):
         super().__init__()
         if len(weights) != 3 or any(float(w) < 0 for w in weights):
             raise ValueError(f"weights must be three non-negative numbers (beta1, beta2, beta3), "
@@ -211,10 +249,15 @@ class OrbitLoss(nn.Module):
         self.recon = ReconstructionLoss(pixel_reduction)
         self.radius = RadiusLoss(radius)
         self.pair = PairLoss(K, on_circle=radius if pair_on_circle else None)
+        if not float(anchor_weight) >= 0.0:
+            raise ValueError(f"anchor_weight must be a non-negative number, got {anchor_weight!r}")
+        self.anchor_weight = float(anchor_weight)
+        self.anchor = AnchorLoss(radius)
 
     @classmethod
     def for_stage(cls, stage: int, K: int = 36, radius: float = 0.8,
-                  pixel_reduction: str = "mean", pair_on_circle: bool = False) -> "OrbitLoss":
+                  pixel_reduction: str = "mean", pair_on_circle: bool = False,
+                  anchor_weight: float = 0.0) -> "OrbitLoss":
         """The paper's weights for training stage 1 (synthetic) or 2 (+ real images).
 
         ``OrbitLoss.for_stage(2, K=cfg.K, radius=cfg.radius)`` for an
@@ -223,10 +266,11 @@ class OrbitLoss(nn.Module):
         if stage not in STAGE_WEIGHTS:
             raise ValueError(f"stage must be one of {sorted(STAGE_WEIGHTS)}, got {stage!r}")
         return cls(STAGE_WEIGHTS[stage], K=K, radius=radius, pixel_reduction=pixel_reduction,
-                   pair_on_circle=pair_on_circle)
+                   pair_on_circle=pair_on_circle, anchor_weight=anchor_weight)
 
     def forward(self, output: OrbitNetOutput, target1: Optional[Tensor] = None,
                 target2: Optional[Tensor] = None, has_target: Optional[Tensor] = None,
+                theta1: Optional[Tensor] = None, theta2: Optional[Tensor] = None,
                 ) -> Tuple[Tensor, Dict[str, float]]:
         """Total loss and its terms.
 
@@ -239,14 +283,17 @@ class OrbitLoss(nn.Module):
             own azimuth; ``None`` when the batch has none.
         has_target : Tensor, optional
             ``(B,)`` bool for a batch where only some pairs have targets.
+        theta1, theta2 : Tensor, optional
+            ``(B,)`` azimuths of the inputs in degrees in the canonical frame, for the anchor
+            term (ignored when ``anchor_weight`` is 0; both or neither).
 
         Returns
         -------
         total : Tensor
             Scalar, differentiable.
         terms : dict of str to float
-            ``"recon"``, ``"radius"``, ``"pair"`` (unweighted) and ``"total"``, detached
-            Python floats for logging.
+            ``"recon"``, ``"radius"``, ``"pair"``, ``"anchor"`` (unweighted; 0 when off) and
+            ``"total"``, detached Python floats for logging.
         """
         if output.pose_diff is None:
             raise ValueError("the pair loss needs the pair labels: call the model with pose_diff")
@@ -261,6 +308,13 @@ class OrbitLoss(nn.Module):
             l_recon = f_pose.new_zeros(())
         b1, b2, b3 = self.weights
         total = b1 * l_recon + b2 * l_radius + b3 * l_pair
+        if (theta1 is None) != (theta2 is None):
+            raise ValueError("give the azimuths of both inputs (theta1, theta2) or of neither")
+        l_anchor = f_pose.new_zeros(())
+        if self.anchor_weight > 0 and theta1 is not None:
+            l_anchor = self.anchor(f_pose, torch.cat([theta1, theta2]))
+            total = total + self.anchor_weight * l_anchor
         terms = {"recon": float(l_recon.detach()), "radius": float(l_radius.detach()),
-                 "pair": float(l_pair.detach()), "total": float(total.detach())}
+                 "pair": float(l_pair.detach()), "anchor": float(l_anchor.detach()),
+                 "total": float(total.detach())}
         return total, terms

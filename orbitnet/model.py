@@ -420,6 +420,36 @@ def sample_orbit_steps(batch_size: int, K: int, views: Optional[int],
 # --------------------------------------------------------------------------------------
 
 
+def init_weights(module: nn.Module) -> None:
+    """Variance-preserving initialisation of every (transposed) convolution and linear layer.
+
+    torch's default (uniform with bound ``1 / sqrt(fan_in)``) keeps a third of the signal's
+    variance per layer; through the encoder's seven layers the input-dependent part of ``f_e``
+    then shrinks to about 1e-4 of its mean (measured on rendered cars: the pose units of
+    different images agreed to four decimals), so at the start every image encodes to nearly
+    the same pose and neither ``L_pair`` nor the decoder gets a usable pose signal. Here a layer
+    followed by a ReLU gets He initialisation (``std = sqrt(2 / fan_in)``), the last layer of the
+    encoder (tanh) and of the decoder (sigmoid) Glorot's (``std = sqrt(1 / fan_in)``), and every
+    bias starts at 0. For a stride-2 transposed convolution an output pixel sees
+    ``in_channels * k * k / 4`` inputs, which is its fan-in.
+    """
+    layers = [m for m in module.modules() if isinstance(m, (nn.Conv2d, nn.ConvTranspose2d, nn.Linear))]
+    acts = [m for m in module.modules()
+            if isinstance(m, (nn.ReLU, nn.Tanh, nn.Sigmoid))]
+    for layer, act in zip(layers, acts):
+        if isinstance(layer, nn.ConvTranspose2d):
+            k = layer.kernel_size[0] * layer.kernel_size[1]
+            fan_in = layer.in_channels * k / (layer.stride[0] * layer.stride[1])
+        elif isinstance(layer, nn.Conv2d):
+            fan_in = layer.in_channels * layer.kernel_size[0] * layer.kernel_size[1]
+        else:
+            fan_in = layer.in_features
+        gain = 2.0 if isinstance(act, nn.ReLU) else 1.0
+        with torch.no_grad():
+            layer.weight.normal_(0.0, math.sqrt(gain / fan_in))
+            layer.bias.zero_()
+
+
 class Encoder(nn.Module):
     """Image -> ``f_e``: 5x5 stride-2 convolutions, then FC layers.
 
@@ -445,10 +475,11 @@ class Encoder(nn.Module):
             fc.append(nn.Linear(widths[i], widths[i + 1]))
             fc.append(nn.ReLU(inplace=True) if i < len(widths) - 2 else nn.Tanh())
         self.fc = nn.Sequential(*fc)
+        init_weights(self)
 
     def forward(self, x: Tensor) -> Tensor:
         """``(B, C, H, W)`` images -> ``(B, id_dim + 2)`` latent ``f_e``."""
-        x = self.conv(x)  # (B, conv_widths[-1], H/16, W/16)
+        x = self.conv(x - 0.5)  # (B, conv_widths[-1], H/16, W/16); inputs centred on 0
         x = x.flatten(1)  # (B, conv_widths[-1] * H/16 * W/16)
         return self.fc(x)  # (B, id_dim + 2)
 
@@ -479,6 +510,7 @@ class Decoder(nn.Module):
                                              padding=KERNEL_SIZE // 2, output_padding=1))
             deconv.append(nn.ReLU(inplace=True) if i < len(chans) - 2 else nn.Sigmoid())
         self.deconv = nn.Sequential(*deconv)
+        init_weights(self)
 
     def forward(self, f: Tensor) -> Tensor:
         """``(M, id_dim + 2)`` -> ``(M, C, H, W)`` images in ``[0, 1]``."""

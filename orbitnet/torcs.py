@@ -13,10 +13,13 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-__all__ = ["extract_torcs", "torcs_car_files", "CARS_IN_PACKAGE"]
+__all__ = ["extract_torcs", "torcs_car_files", "CARS_IN_PACKAGE", "HELD_OUT_CARS"]
 
 CARS_IN_PACKAGE = "usr/share/games/torcs/cars"
 INSTALLED = Path("/") / CARS_IN_PACKAGE
+#: The cars held out from the training of the shipped model (``orbitnet/models/default.pt``):
+#: the four that ``../shared/data/torcs-cars`` carries for tests, and p406, a road car.
+HELD_OUT_CARS = ("155-DTM", "acura-nsx-sz", "baja-bug", "car1-trb1", "p406")
 
 
 def torcs_car_files(directory: str | os.PathLike, include_lods: bool = False) -> list[Path]:
@@ -35,19 +38,31 @@ def torcs_car_files(directory: str | os.PathLike, include_lods: bool = False) ->
     return files
 
 
-def _copy_cars(src: Path, dest: Path) -> list[Path]:
-    dest.mkdir(parents=True, exist_ok=True)
-    for car in sorted(p for p in src.iterdir() if p.is_dir()):
-        target = dest / car.name
+def _copy_cars(src: Path, dest: Path, test: tuple[str, ...] | None = None) -> list[Path]:
+    cars = sorted(p for p in src.iterdir() if p.is_dir())
+    if test is not None:
+        unknown = sorted(set(test) - {c.name for c in cars})
+        if unknown:
+            raise RuntimeError(f"no such TORCS cars: {', '.join(unknown)}; the package has "
+                               f"{', '.join(c.name for c in cars)}")
+    for car in cars:
+        folder = dest if test is None else dest / ("test" if car.name in test else "train")
+        folder.mkdir(parents=True, exist_ok=True)
+        target = folder / car.name
         if target.exists():
             shutil.rmtree(target)
         shutil.copytree(car, target)
-    return torcs_car_files(dest)
+    if test is None:
+        return torcs_car_files(dest)
+    return torcs_car_files(dest / "train") + torcs_car_files(dest / "test")
 
 
 def extract_torcs(dest: str | os.PathLike, deb: str | os.PathLike | None = None,
-                  verbose: bool = True) -> list[Path]:
+                  verbose: bool = True, test: tuple[str, ...] | None = None) -> list[Path]:
     """Put the TORCS cars into ``dest/<car>/`` and return their main mesh files.
+
+    With ``test`` (car names, e.g. :data:`HELD_OUT_CARS`) the cars are split instead: those named
+    go to ``dest/test/<car>/``, the others to ``dest/train/<car>/``.
 
     Sources, in order: ``deb`` if given (a downloaded ``torcs-data_*.deb``); the installed
     package (``/usr/share/games/torcs/cars``); else ``apt-get download torcs-data`` into a
@@ -60,7 +75,7 @@ def extract_torcs(dest: str | os.PathLike, deb: str | os.PathLike | None = None,
     """
     dest = Path(dest)
     if deb is None and INSTALLED.is_dir():
-        return _copy_cars(INSTALLED, dest)
+        return _copy_cars(INSTALLED, dest, test)
     with tempfile.TemporaryDirectory(prefix="orbitnet-torcs-") as tmp:
         if deb is None:
             if shutil.which("apt-get") is None:
@@ -85,4 +100,4 @@ def extract_torcs(dest: str | os.PathLike, deb: str | os.PathLike | None = None,
         cars = unpacked / CARS_IN_PACKAGE
         if not cars.is_dir():
             raise RuntimeError(f"{deb} has no {CARS_IN_PACKAGE}: is it torcs-data?")
-        return _copy_cars(cars, dest)
+        return _copy_cars(cars, dest, test)

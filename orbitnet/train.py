@@ -77,7 +77,7 @@ PAPER_ELEVATIONS: Tuple[float, ...] = (-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0)
 #: Identifies a checkpoint written by this module (and its layout version).
 CHECKPOINT_FORMAT = "orbitnet-train-checkpoint/1"
 #: Metric columns of ``metrics.csv``, in order.
-METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "real_total",
+METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "anchor", "real_total",
                   "real_radius", "real_pair", "samples_per_s", "data_wait", "elapsed_s")
 #: Fields of a :class:`TrainConfig` that ``--resume`` may change; the others are the run's.
 RESUME_OVERRIDABLE = frozenset({
@@ -147,6 +147,15 @@ class TrainConfig:
         ``L_pair`` on the pose units projected onto the orbit circle (default), or on the raw
         units as the paper writes it, with which the pose collapses to the origin on this
         budget (see :class:`orbitnet.losses.PairLoss`).
+    anchor_weight : float
+        Weight ``beta4`` of the anchor term on the rendered inputs' known azimuths
+        (:class:`orbitnet.losses.AnchorLoss`, not in the paper); 0 turns it off.
+    procedural : int or None
+        Built-in procedural cars in the live mesh set: ``None`` gives 256 without ``meshes`` and
+        none with them; with both, a pair is drawn from the mesh files with probability
+        ``mesh_share`` and from the procedural cars otherwise.
+    mesh_share : float
+        See ``procedural``.
     """
 
     steps: int = 15000
@@ -176,6 +185,9 @@ class TrainConfig:
     tensorboard: bool = True
     plots: bool = True
     pair_loss: str = "circle"
+    anchor_weight: float = 0.0
+    procedural: Optional[int] = None
+    mesh_share: float = 0.5
 
     def __post_init__(self) -> None:
         self.elevations = tuple(float(e) for e in self.elevations)
@@ -200,6 +212,15 @@ class TrainConfig:
         for name in ("log_every", "sample_every", "checkpoint_every"):
             integer(name, 0)
         integer("keep_checkpoints", 0)
+        if isinstance(self.anchor_weight, bool) or not isinstance(self.anchor_weight, (int, float)) \
+                or not 0.0 <= self.anchor_weight < math.inf:
+            raise ValueError(f"anchor_weight must be a non-negative number, got {self.anchor_weight!r}")
+        if self.procedural is not None:
+            integer("procedural", 0)
+            if self.procedural == 0 and self.meshes is None and self.dataset is None:
+                raise ValueError("procedural is 0 and no meshes were given: nothing to render")
+        if not isinstance(self.mesh_share, (int, float)) or not 0.0 < self.mesh_share < 1.0:
+            raise ValueError(f"mesh_share must be within (0, 1), got {self.mesh_share!r}")
         if self.pair_loss not in ("circle", "paper"):
             raise ValueError(f"pair_loss must be 'circle' or 'paper', got {self.pair_loss!r}")
         if self.preset not in ("auto", "paper", "cpu"):
@@ -376,7 +397,8 @@ def make_data(config: TrainConfig, model_config: OrbitNetConfig,
                              f"views but the network takes {model_config.image_size}x"
                              f"{model_config.image_size} images")
         return source
-    return data.LiveOrbitData(meshes=config.meshes, elevations=config.elevations,
+    return data.LiveOrbitData(meshes=config.meshes, procedural=config.procedural,
+                              mesh_share=config.mesh_share, elevations=config.elevations,
                               size=model_config.image_size, **common)
 
 
@@ -539,19 +561,22 @@ def _set_rng_state(state: Dict[str, Any]) -> None:
 class _Objective(nn.Module):
     """The loss of one step: the model on the rendered pairs, and on real pairs in stage 2."""
 
-    def __init__(self, model: OrbitNet, pair_loss: str = "circle"):
+    def __init__(self, model: OrbitNet, pair_loss: str = "circle", anchor_weight: float = 0.0):
         super().__init__()
         self.model = model
         cfg = model.config
         self.losses = nn.ModuleList([OrbitLoss.for_stage(s, K=cfg.K, radius=cfg.radius,
-                                                         pair_on_circle=pair_loss == "circle")
+                                                         pair_on_circle=pair_loss == "circle",
+                                                         anchor_weight=anchor_weight)
                                      for s in (1, 2)])
 
     def forward(self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
                 ) -> Tuple[Tensor, Dict[str, float], OrbitNetOutput]:
         loss = self.losses[stage - 1]
         out = self.model(batch.x1, batch.x2, batch.pose_diff, batch.steps)
-        total, terms = loss(out, batch.target1, batch.target2, batch.has_target)
+        # The anchor needs azimuths in the canonical frame: rendered pairs have them.
+        total, terms = loss(out, batch.target1, batch.target2, batch.has_target,
+                            theta1=batch.theta1, theta2=batch.theta2)
         if real is not None:
             # Real images: latent constraints only (no target orbit to reconstruct).
             real_out = self.model(real.x1, real.x2, real.pose_diff, decode=False)
@@ -629,7 +654,7 @@ class TrainResult:
 class _Meter:
     """Sums of the loss terms and timings since the last log row."""
 
-    KEYS = ("total", "recon", "radius", "pair", "real_total", "real_radius", "real_pair")
+    KEYS = ("total", "recon", "radius", "pair", "anchor", "real_total", "real_radius", "real_pair")
 
     def __init__(self) -> None:
         self.reset()
@@ -651,7 +676,7 @@ class _Meter:
 
     def means(self) -> Dict[str, float]:
         n = max(self.steps, 1)
-        m = {k: self.sums[k] / n for k in ("total", "recon", "radius", "pair")}
+        m = {k: self.sums[k] / n for k in ("total", "recon", "radius", "pair", "anchor")}
         for k in ("real_total", "real_radius", "real_pair"):
             m[k] = self.sums[k] / self.real_steps if self.real_steps else float("nan")
         return m
@@ -715,7 +740,8 @@ class Trainer:
         np.random.seed(rank_seed % 2**32)
         random.seed(rank_seed)
 
-        objective = _Objective(self.model, self.config.pair_loss).to(self.device)
+        objective = _Objective(self.model, self.config.pair_loss,
+                               self.config.anchor_weight).to(self.device)
         if self.dist.enabled:
             from torch.nn.parallel import DistributedDataParallel
 
@@ -1017,7 +1043,7 @@ class Trainer:
         with open(self.run_dir / "metrics.csv", "a", newline="") as f:
             csv.DictWriter(f, METRIC_COLUMNS).writerow(_csv_row(row))
         if self._tb is not None:
-            for k in ("total", "recon", "radius", "pair", "real_total", "real_radius",
+            for k in ("total", "recon", "radius", "pair", "anchor", "real_total", "real_radius",
                       "real_pair"):
                 if math.isfinite(row[k]):
                     self._tb.add_scalar(f"loss/{k}", row[k], self.step)
@@ -1089,7 +1115,7 @@ def plot_losses(history: List[Dict[str, float]], path: Union[str, os.PathLike],
     FigureCanvasAgg(fig)
     ax, ax_lr = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
     for key, style in (("total", "k-"), ("recon", "C0-"), ("radius", "C1-"), ("pair", "C2-"),
-                       ("real_radius", "C1:"), ("real_pair", "C2:")):
+                       ("anchor", "C4-"), ("real_radius", "C1:"), ("real_pair", "C2:")):
         y = np.array([r.get(key, float("nan")) for r in history], dtype=np.float64)
         ok = np.isfinite(y) & (y > 0)  # a log axis shows positive values only
         if ok.any():

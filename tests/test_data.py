@@ -200,3 +200,38 @@ def test_real_pairs(tmp_path):
     (tmp_path / "labels.csv").write_text("image,object\n")
     with pytest.raises(ValueError, match=r"missing columns \['azimuth'\]"):
         RealPairData(tmp_path)
+
+
+def test_mesh_files_and_procedural_cars_together(tmp_path):
+    for i in range(2):
+        meshes.procedural_car(100 + i).save_ply(tmp_path / f"car{i}.ply")
+    src = LiveOrbitData(batch_size=8, K=12, steps_per_batch=2, size=32, meshes=tmp_path,
+                        procedural=3, mesh_share=0.25)
+    assert len(src.sources) == 5 and src.n_files == 2
+    assert sum(isinstance(s, tuple) for s in src.sources) == 3
+    picked = []
+    src._ensure_renderer()
+    real_get = src._cache.get
+
+    def spy(i):
+        picked.append(i)
+        return real_get(i)
+
+    src._cache.get = spy
+    for g in range(6):
+        src.make_batch(g)
+    files = sum(i < 2 for i in picked)
+    # 48 draws at a 0.25 share of files: both kinds appear, files clearly the minority.
+    assert 0 < files < 0.45 * len(picked)
+    assert LiveOrbitData(batch_size=2, meshes=tmp_path).n_files == 2
+    assert len(LiveOrbitData(batch_size=2, meshes=tmp_path).sources) == 2  # no procedural by default
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"procedural": -1}, "procedural must be a non-negative integer"),
+    ({"procedural": 0}, "no meshes: give meshes or procedural >= 1"),
+    ({"mesh_share": 1.0}, r"mesh_share must be within \(0, 1\)"),
+])
+def test_bad_mesh_mixtures(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        LiveOrbitData(**kwargs)

@@ -6,7 +6,8 @@ import math
 import pytest
 import torch
 
-from orbitnet.losses import STAGE_WEIGHTS, OrbitLoss, PairLoss, RadiusLoss, ReconstructionLoss
+from orbitnet.losses import (STAGE_WEIGHTS, AnchorLoss, OrbitLoss, PairLoss, RadiusLoss,
+                             ReconstructionLoss)
 from orbitnet.model import OrbitNet, OrbitNetConfig, OrbitNetOutput, rotate
 
 K = 36
@@ -234,3 +235,40 @@ def test_pair_loss_on_the_circle_constrains_the_angle_only():
     assert torch.allclose(PairLoss(36, on_circle=0.8)(0.01 * f1, 0.01 * f2, N), circle, atol=1e-4)
     with pytest.raises(ValueError, match="on_circle must be a positive radius or None"):
         PairLoss(36, on_circle=0.0)
+
+
+# ---- anchor (not in the paper) -------------------------------------------------------
+
+
+def test_anchor_loss_zero_at_the_known_azimuth_and_known_values():
+    theta = torch.tensor([0.0, 90.0, 200.0, 359.0])
+    exact = on_circle(torch.deg2rad(theta))
+    assert float(AnchorLoss(C)(exact, theta)) == pytest.approx(0.0, abs=1e-6)
+    # The opposite point is 2c away; the centre is c away.
+    assert float(AnchorLoss(C)(-exact, theta)) == pytest.approx(2 * C, abs=1e-5)
+    assert float(AnchorLoss(C)(torch.zeros(4, 2), theta)) == pytest.approx(C, abs=1e-6)
+
+
+def test_anchor_loss_bad_arguments():
+    with pytest.raises(ValueError, match="radius must be within"):
+        AnchorLoss(1.5)
+    with pytest.raises(ValueError, match=r"theta must be a tensor of shape \(B,\) = \(3,\)"):
+        AnchorLoss()(torch.zeros(3, 2), torch.zeros(4))
+
+
+def test_orbit_loss_adds_the_anchor_only_with_a_weight_and_azimuths():
+    theta1, theta2 = torch.tensor([10.0, 50.0]), torch.tensor([30.0, 140.0])
+    f1 = on_circle(torch.deg2rad(theta1 + 90))  # a quarter turn off the anchor
+    f2 = on_circle(torch.deg2rad(theta2 + 90))
+    out = hand_output(f1, f2, (theta2 - theta1) / 10)
+    off, t_off = OrbitLoss(anchor_weight=0.0)(out, theta1=theta1, theta2=theta2)
+    on, t_on = OrbitLoss(anchor_weight=2.0)(out, theta1=theta1, theta2=theta2)
+    unanchored, t_un = OrbitLoss(anchor_weight=2.0)(out)
+    quarter = C * math.sqrt(2)  # chord of a quarter turn
+    assert t_on["anchor"] == pytest.approx(quarter, abs=1e-5)
+    assert float(on) == pytest.approx(float(off) + 2.0 * quarter, abs=1e-4)
+    assert t_off["anchor"] == 0.0 and float(unanchored) == pytest.approx(float(off))
+    with pytest.raises(ValueError, match="theta1, theta2"):
+        OrbitLoss(anchor_weight=1.0)(out, theta1=theta1)
+    with pytest.raises(ValueError, match="anchor_weight must be a non-negative number"):
+        OrbitLoss(anchor_weight=-1.0)

@@ -367,3 +367,26 @@ def test_unit_swap_probability_and_mask():
     torch.testing.assert_close(out.pose_in2[0], rotate(out.f_pose1, 2.0, K)[0])
     # No label needed when nothing is swapped.
     assert model(images(2), images(2), unit_swap=0.0, decode=False).pose_diff is None
+
+
+# ---- initialisation ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["cpu", "paper"])
+def test_initial_pose_depends_on_the_image(name):
+    # With torch's default initialisation the input-dependent part of f_pose shrinks to about
+    # 1e-4 through the encoder, and every image starts at the same pose; the variance-preserving
+    # initialisation keeps it of the order of the units themselves.
+    net = OrbitNet(OrbitNetConfig.preset(name))
+    x = torch.zeros(16, 3, 64, 64)
+    for i in range(16):  # bright blocks at different places, like objects in different poses
+        r, c = divmod(i, 4)
+        x[i, :, 8 + 10 * r:20 + 10 * r, 4 + 12 * c:24 + 12 * c] = 0.9
+    with torch.no_grad():
+        f_id, f_pose = net.encode(x)
+        recon = net.decode(f_id, orbit(f_pose, net.config.K, [0, 9]))
+    assert float(f_pose.std(0).mean()) > 0.02
+    assert float(f_id.std(0).mean()) > 0.02
+    # The decoder's output also varies with its input instead of sitting at sigmoid(bias).
+    assert float(recon.std(0).mean()) > 1e-3
+    assert 0.0 < float(recon.mean()) < 1.0

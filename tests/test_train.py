@@ -89,6 +89,33 @@ def test_loss_falls_and_logs_are_written(tmp_path):
     assert not list(tmp_path.glob(".*tmp*"))
 
 
+class Repeating:
+    """One batch, over and over (an overfitting check)."""
+
+    def __init__(self, batch):
+        self.batch = batch
+
+    def __iter__(self):
+        while True:
+            yield self.batch
+
+
+def test_anchor_term_is_logged_and_pulls_the_poses_to_their_azimuths(tmp_path):
+    batch = next(iter(TinyOrbitData(batch_size=B)))
+    plain = make_trainer(tmp_path / "plain", data=Repeating(batch), steps=5)
+    plain.fit()
+    assert all(r["anchor"] == 0.0 for r in plain.history)
+    anchored = make_trainer(tmp_path / "anchored", data=Repeating(batch), steps=40, lr=1e-3,
+                            anchor_weight=30.0)
+    anchored.fit()
+    anchor = [r["anchor"] for r in anchored.history]
+    assert all(a > 0 for a in anchor)
+    # On one batch the encoder learns its eight azimuths: the term falls by more than half.
+    assert sum(anchor[-5:]) < 0.5 * sum(anchor[:5])
+    header = (tmp_path / "anchored" / "metrics.csv").read_text().splitlines()[0]
+    assert header.startswith("step,stage,lr,total,recon,radius,pair,anchor")
+
+
 def test_checkpoint_holds_configs_and_states(tmp_path):
     t = make_trainer(tmp_path, steps=3)
     t.fit()
@@ -323,6 +350,10 @@ def test_signal_finishes_the_step_then_saves(tmp_path, sig):
     (dict(elevations=(0, 100)), r"elevations must be .* within \[-90, 90\]"),
     (dict(device="tpu"), "device must be 'auto', 'cpu', 'cuda' or 'cuda:N'"),
     (dict(meshes="/no/such/folder"), "meshes must be an existing folder"),
+    (dict(anchor_weight=-1.0), "anchor_weight must be a non-negative number"),
+    (dict(procedural=-2), "procedural must be an integer >= 0"),
+    (dict(procedural=0), "procedural is 0 and no meshes were given"),
+    (dict(mesh_share=1.0), r"mesh_share must be within \(0, 1\)"),
 ])
 def test_bad_config(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -399,9 +430,6 @@ def test_python_m_orbitnet_train_help():
 
 def test_cli_trains_with_live_data(tmp_path, capsys):
     """End to end through orbitnet.data.LiveOrbitData (the package's own live source)."""
-    data = pytest.importorskip("orbitnet.data", reason="orbitnet.data (LiveOrbitData) is not "
-                                                       "written yet")
-    assert hasattr(data, "LiveOrbitData")
     from orbitnet.meshes import encode_png
 
     photos = tmp_path / "photos"  # one small photograph keeps the background crops cheap

@@ -1,0 +1,32 @@
+"""`orbitnet data torcs`: copying the cars out of the package, whole or split for held-out tests."""
+from __future__ import annotations
+
+import pytest
+
+from orbitnet import torcs
+
+
+def test_copy_all_cars(torcs_dir, tmp_path):
+    files = torcs._copy_cars(torcs_dir, tmp_path / "cars")
+    assert [f.parent.name for f in files] == ["155-DTM", "acura-nsx-sz", "baja-bug", "car1-trb1"]
+    assert all(f.is_file() and f.suffix == ".acc" for f in files)
+    # Textures travel with the meshes.
+    assert list((tmp_path / "cars" / "car1-trb1").glob("*.rgb"))
+
+
+def test_split_puts_the_named_cars_in_test(torcs_dir, tmp_path):
+    files = torcs._copy_cars(torcs_dir, tmp_path, test=("baja-bug", "car1-trb1"))
+    assert [f.parent.parent.name + "/" + f.parent.name for f in files] == [
+        "train/155-DTM", "train/acura-nsx-sz", "test/baja-bug", "test/car1-trb1"]
+    assert not (tmp_path / "train" / "baja-bug").exists()
+
+
+def test_split_rejects_unknown_cars(torcs_dir, tmp_path):
+    with pytest.raises(RuntimeError, match="no such TORCS cars: nope; the package has 155-DTM"):
+        torcs._copy_cars(torcs_dir, tmp_path, test=("nope",))
+    assert not list(tmp_path.iterdir())  # nothing copied before the check
+
+
+def test_held_out_cars_include_the_shared_test_cars():
+    # The evaluation cars that CI carries must not be among the training cars of the shipped model.
+    assert {"155-DTM", "acura-nsx-sz", "baja-bug", "car1-trb1"} <= set(torcs.HELD_OUT_CARS)
