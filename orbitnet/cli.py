@@ -135,6 +135,55 @@ def _cmd_demo(args) -> int:
     elev = save_contact_sheet(out / "elevations.png", imgs[0], ["-10°", "20°", "50°"],
                               [f"{a:g}°" for a in np.arange(K) * 360.0 / K], title="car 0: elevation x azimuth")
     print(f"wrote {sheet} and {elev}")
+    return _demo_pose(out, r)
+
+
+#: Seed of the procedural car the demo estimates poses of (not one of the training cars, whose
+#: seeds come from ``orbitnet.data.LiveOrbitData``'s own sequence).
+DEMO_CAR_SEED = 2018
+#: Azimuths of the demo's views, degrees: the first is the reference, the others differ from it by
+#: 2 to 180 degrees, a few of them less than one 10-degree orbit step.
+DEMO_AZIMUTHS = (30.0, 33.0, 37.0, 45.0, 60.0, 95.0, 150.0, 210.0, 275.0, 340.0, 355.0, 12.0)
+
+
+def _demo_pose(out: Path, r) -> int:
+    """The end of ``orbitnet demo``: the shipped model estimates pose differences of an unseen car."""
+    from .pose import DEFAULT_MODEL, PoseEstimator
+
+    if not DEFAULT_MODEL.is_file():
+        print(f"no model ships in {DEFAULT_MODEL}: train one with `orbitnet train` to see pose "
+              f"estimates here")
+        return 0
+    from . import meshes
+    from .data import BackgroundPool, composite_batch
+    from .plots import plot_metric_curve, plot_orbit
+    from .pose import wrap_degrees
+
+    est = PoseEstimator.from_checkpoint()
+    car = r.add(meshes.procedural_car(DEMO_CAR_SEED))
+    az = np.asarray(DEMO_AZIMUTHS)
+    views = r.render_orbits([car] * len(az), azimuths=[0.0], elevations=[20.0],
+                            start_azimuths=az)[:, 0, 0]  # (N, H, W, 4)
+    rng = np.random.default_rng(0)
+    x = composite_batch(views, BackgroundPool().crops(len(az), views.shape[1], rng))  # (N, 3, H, W)
+    comparison = est.compare(x[:1], x)
+    true = wrap_degrees(az - az[0])
+    print(f"\nthe shipped model ({DEFAULT_MODEL.name}) on an unseen procedural car, elevation 20°, "
+          f"photo backgrounds; pose difference from the {az[0]:g}° view:")
+    print(f"  {'view':>6} {'true':>7} {'estimate':>9} {'10° bin':>8} {'error':>6}")
+    for i in range(1, len(az)):
+        e = float(comparison.degrees_fourier[i])
+        print(f"  {az[i]:5g}° {true[i]:+6.1f}° {e:+8.1f}° {float(comparison.degrees[i]):+7.0f}° "
+              f"{abs(wrap_degrees(e - true[i])):5.1f}°")
+    err = np.abs(wrap_degrees(comparison.degrees_fourier[1:].numpy() - true[1:]))
+    print(f"  median error {np.median(err):.1f}°, largest {err.max():.1f}°")
+    images = (x.permute(0, 2, 3, 1).numpy() * 255).round().astype(np.uint8)
+    orbit_png = plot_orbit(out / "pose_orbit.png", est.f_pose(x).numpy(), images, az, K=est.K,
+                           title="latent pose of 12 views of an unseen car (orbitnet demo)")
+    pair = est.compare(x[:1], x[5:6])
+    curve_png = plot_metric_curve(out / "pose_metric.png", pair.curve[0].numpy(), pair,
+                                  title=f"orbit metric M(δ): {az[0]:g}° view against {az[5]:g}°")
+    print(f"wrote {orbit_png} and {curve_png}")
     return 0
 
 
@@ -153,6 +202,14 @@ def _cmd_data_torcs(args) -> int:
     print(f"{len(files)} TORCS cars in {args.dest}:")
     for f in files:
         print(f"  {f}")
+    return 0
+
+
+def _cmd_export(args) -> int:
+    from .train import export_model
+
+    path = export_model(args.run, args.output, note=args.note)
+    print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
     return 0
 
 
@@ -526,9 +583,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     rend = _renderer_parent()
 
-    p = sub.add_parser("demo", parents=[rend], help="render the built-in meshes and write contact sheets",
+    p = sub.add_parser("demo", parents=[rend], help="render the built-in meshes, then estimate poses with "
+                                                    "the shipped model",
                        description="Render built-in procedural cars and solids at three elevations in one "
-                                   "batched call; print the backend and the speed; write contact sheets.")
+                                   "batched call; print the backend and the speed; write contact sheets. "
+                                   "Then the shipped model estimates the pose differences between views "
+                                   "of a car it has not seen (a table, the latent orbit and one orbit "
+                                   "metric curve as PNGs).")
     p.add_argument("-o", "--out", default="demo", help="output folder (default: demo)")
     p.add_argument("--cars", type=int, default=6, help="procedural cars to show (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seed of the procedural cars (default 0)")
@@ -548,6 +609,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", parents=[rend], help="show the GL backend, device and renderer in use")
     p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser("export", help="write the model of a training run alone, for inference",
+                       description="Write the weights and configurations of a training checkpoint "
+                                   "without what only resuming needs (optimiser, RNG states, "
+                                   "history): the file that PoseEstimator.from_checkpoint, "
+                                   "`orbitnet compare` and `orbitnet eval` read. The shipped model "
+                                   "is orbitnet/models/default.pt.")
+    p.add_argument("run", metavar="RUN", help="a run folder of `orbitnet train` or a checkpoint file")
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="the model file to write")
+    p.add_argument("--note", help="free text stored with the model, e.g. the training command")
+    p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("data", help="fetch data sets")
     dsub = p.add_subparsers(dest="dataset", metavar="DATASET")

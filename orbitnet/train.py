@@ -66,6 +66,8 @@ __all__ = [
     "checkpoint_path",
     "load_checkpoint",
     "save_checkpoint_atomic",
+    "export_model",
+    "MODEL_FORMAT",
     "plot_losses",
     "plot_samples",
     "CHECKPOINT_FORMAT",
@@ -76,6 +78,8 @@ __all__ = [
 PAPER_ELEVATIONS: Tuple[float, ...] = (-10.0, 0.0, 10.0, 20.0, 30.0, 40.0, 50.0)
 #: Identifies a checkpoint written by this module (and its layout version).
 CHECKPOINT_FORMAT = "orbitnet-train-checkpoint/1"
+#: Identifies a model-only file written by :func:`export_model`.
+MODEL_FORMAT = "orbitnet-model/1"
 #: Metric columns of ``metrics.csv``, in order.
 METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "anchor", "real_total",
                   "real_radius", "real_pair", "samples_per_s", "data_wait", "elapsed_s")
@@ -514,6 +518,49 @@ def checkpoint_path(run: Union[str, os.PathLike]) -> Path:
         raise ValueError(f"cannot resume from {os.fspath(run)!r}: it holds no checkpoint "
                          "(last.pt)")
     return last
+
+
+def export_model(run: Union[str, os.PathLike], path: Union[str, os.PathLike],
+                 note: Optional[str] = None) -> Path:
+    """Write the model of a training checkpoint alone, for inference (``orbitnet export``).
+
+    Keeps the weights (float32), both configurations, the step, the training time and the last
+    logged metrics, and drops what only resuming needs (optimiser, schedule, RNG states, history):
+    for the ``cpu`` preset about 10 MB against 20 MB. :func:`orbitnet.pose.load_model` reads it.
+    Written atomically.
+
+    Parameters
+    ----------
+    run : str or PathLike
+        A run folder (its ``last.pt``) or a checkpoint file.
+    path : str or PathLike
+        The model file to write.
+    note : str, optional
+        Free text stored with the model (e.g. the command that trained it).
+    """
+    source = Path(run)
+    if source.is_dir():
+        source = source / "last.pt"
+    if not source.is_file():
+        raise ValueError(f"{os.fspath(run)}: no checkpoint to export (give a run folder holding "
+                         f"last.pt, or a checkpoint file)")
+    ckpt = load_checkpoint(source)
+    if ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{os.fspath(run)}: not a checkpoint of orbitnet train "
+                         f"(format {ckpt.get('format')!r})")
+    history = ckpt.get("history") or []
+    state = {
+        "format": MODEL_FORMAT,
+        "orbitnet_version": __version__,
+        "step": ckpt["step"],
+        "elapsed_s": ckpt.get("elapsed_s"),
+        "model": {k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()},
+        "model_config": ckpt["model_config"],
+        "train_config": ckpt["train_config"],
+        "last_metrics": history[-1] if history else None,
+        "note": note,
+    }
+    return save_checkpoint_atomic(state, path)
 
 
 def load_checkpoint(run: Union[str, os.PathLike]) -> Dict[str, Any]:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 import struct
 
 import numpy as np
@@ -93,3 +94,25 @@ def test_cli_eval_with_checkpoint(tmp_path, capsys):
         png_size(plot_dir / f"{name}.png")
     assert main(["eval", "--meshes", str(tmp_path / "nothing"), "--checkpoint", str(tmp_path / "m.pt")]) == 2
     assert "is not a directory" in capsys.readouterr().err
+
+
+# ---- the end of orbitnet demo ---------------------------------------------------------------------------
+
+def test_demo_ends_with_pose_estimates_of_the_model(tmp_path, monkeypatch, capsys):
+    model = tiny_model()
+    monkeypatch.setattr(pose, "DEFAULT_MODEL", tmp_path / "default.pt")
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, pose.DEFAULT_MODEL)
+    assert main(["demo", "-o", str(tmp_path / "demo"), "--cars", "1"]) == 0
+    out = capsys.readouterr().out
+    rows = [line for line in out.splitlines() if re.match(r"\s+\d+° +[+-]\d+\.\d° +[+-]", line)]
+    assert len(rows) == 11  # one per view against the reference view
+    assert "median error" in out
+    for name in ("pose_orbit.png", "pose_metric.png"):
+        assert png_size(tmp_path / "demo" / name)[0] > 300
+
+
+def test_demo_without_a_model_says_how_to_get_one(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(pose, "DEFAULT_MODEL", tmp_path / "default.pt")
+    assert main(["demo", "-o", str(tmp_path / "demo"), "--cars", "1"]) == 0
+    assert "orbitnet train" in capsys.readouterr().out
+    assert not (tmp_path / "demo" / "pose_orbit.png").exists()

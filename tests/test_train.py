@@ -470,3 +470,25 @@ def test_ddp_two_processes_stay_identical(tmp_path):
     assert all(torch.equal(ck["model"][k], r0["params"][k]) for k in ck["model"])
     init = Trainer(make_config(tmp_path / "x", seed=3), tiny_model_config(), data=[]).model
     assert not all(torch.equal(init.state_dict()[k], ck["model"][k]) for k in ck["model"])
+
+
+# ---- export ---------------------------------------------------------------------------------
+
+def test_export_keeps_the_model_and_drops_the_resume_state(tmp_path, capsys):
+    from orbitnet.pose import load_model
+    from orbitnet.train import MODEL_FORMAT, export_model
+
+    t = make_trainer(tmp_path / "run", steps=3)
+    t.fit()
+    path = export_model(tmp_path / "run", tmp_path / "model.pt", note="three steps")
+    exported = torch.load(path, weights_only=False)
+    assert exported["format"] == MODEL_FORMAT and exported["step"] == 3
+    assert exported["note"] == "three steps" and "optimizer" not in exported
+    assert path.stat().st_size < (tmp_path / "run" / "last.pt").stat().st_size
+    model = load_model(path)
+    for k, v in t.model.state_dict().items():
+        assert torch.equal(model.state_dict()[k], v), k
+    with pytest.raises(ValueError, match="no checkpoint to export"):
+        export_model(tmp_path / "nowhere", tmp_path / "x.pt")
+    assert cli.main(["export", os.fspath(tmp_path / "run"), "-o", os.fspath(tmp_path / "m2.pt")]) == 0
+    assert "wrote" in capsys.readouterr().out and (tmp_path / "m2.pt").is_file()
