@@ -209,7 +209,9 @@ class OrbitNetConfig:
             about 9,000 for the wider network. Decoding 8 rather than 6 views costs about
             15 % more a step and gives 8 x 2 x 16 = 256 reconstructions a step over the
             36-view orbits. The choice rests on these timings and that reasoning, not on
-            a comparison of trained models; revisit it once such runs exist.
+            a comparison of trained models. Measured since, in the training of the shipped
+            model (live rendering of TORCS and procedural cars in one worker beside the
+            training on the same 2 cores): 0.49 s a step, about 7,300 steps an hour.
         **overrides
             Fields to change, e.g. ``preset("cpu", K=24)``.
 

@@ -422,9 +422,14 @@ def make_real_data(config: TrainConfig, model_config: OrbitNetConfig,
 
 
 def _worker_init(inner, worker_id: int) -> None:
-    # Ctrl-C in a terminal reaches the whole process group: the workers leave it to the trainer,
-    # which stops after the current step (a worker that died of it would break the loader).
+    # Ctrl-C in a terminal reaches the whole process group, and so does a SIGTERM from a job
+    # scheduler or `pkill -f`: the workers leave both to the trainer, which stops after the current
+    # step and shuts them down through the loader. A worker that died of the signal would make
+    # torch's SIGCHLD handler raise inside the final checkpoint write, which then failed (seen when
+    # stopping the shipped model's run; last.pt stayed intact because it is written atomically).
+    # The workers still exit with the trainer: the loader's watchdog ends them if it dies.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     if inner is not None:
         inner(worker_id)
 

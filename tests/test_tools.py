@@ -106,6 +106,9 @@ def test_orbitnet_demo_writes_contact_sheets(tmp_path):
     sheet = imread(tmp_path / "demo" / "contact_sheet.png")
     assert sheet.ndim == 3 and sheet.shape[0] > 300 and sheet.shape[1] > 800
     assert (tmp_path / "demo" / "elevations.png").is_file()
+    # It ends with the shipped model estimating pose differences of an unseen car.
+    assert "the shipped model (default.pt)" in res.stdout and "median error" in res.stdout
+    assert imread(tmp_path / "demo" / "pose_orbit.png").shape[0] > 300
 
 
 def test_orbitnet_render_and_info(mesh_dir, tmp_path):

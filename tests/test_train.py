@@ -335,6 +335,42 @@ def test_signal_finishes_the_step_then_saves(tmp_path, sig):
     assert signal.getsignal(sig) in (signal.default_int_handler, signal.SIG_DFL)
 
 
+def test_sigterm_to_the_whole_process_group_with_workers_saves_cleanly(tmp_path):
+    """A scheduler (or `pkill -f`) signals the trainer and its DataLoader workers together."""
+    import time
+
+    from orbitnet.meshes import encode_png
+
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    pixels = torch.randint(0, 256, (64, 64, 3), generator=torch.Generator().manual_seed(1))
+    (photos / "noise.png").write_bytes(encode_png(pixels.to(torch.uint8).numpy()))
+    run = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "orbitnet", "train", "--live-render", "--preset", "cpu",
+         "--procedural", "4", "--steps", "10000", "--batch-size", "2", "--workers", "1",
+         "--no-progress", "--no-plots", "--no-tensorboard", "--log-every", "1",
+         "--backgrounds", os.fspath(photos), "--out", os.fspath(run)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None:
+            metrics = run / "metrics.csv"
+            if metrics.is_file() and len(metrics.read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[1]
+        os.killpg(proc.pid, signal.SIGTERM)  # the trainer and its worker at once
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "Traceback" not in err
+    steps = len((run / "metrics.csv").read_text().splitlines()) - 1
+    assert load_checkpoint(run)["step"] == steps >= 2
+
+
 # ---- configuration and CLI errors -----------------------------------------------------------
 
 
