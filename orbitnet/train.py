@@ -531,7 +531,7 @@ def export_model(run: Union[str, os.PathLike], path: Union[str, os.PathLike],
 
     Keeps the weights (float32), both configurations, the step, the training time and the last
     logged metrics, and drops what only resuming needs (optimiser, schedule, RNG states, history):
-    for the ``cpu`` preset about 10 MB against 20 MB. :func:`orbitnet.pose.load_model` reads it.
+    for the ``cpu`` preset 12 MB against 24 MB. :func:`orbitnet.pose.load_model` reads it.
     Written atomically.
 
     Parameters
