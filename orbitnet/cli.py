@@ -157,7 +157,7 @@ def _demo_pose(out: Path, r) -> int:
     from . import meshes
     from .data import BackgroundPool, composite_batch
     from .plots import plot_metric_curve, plot_orbit
-    from .pose import wrap_degrees
+    from .pose import compare_orbits, wrap_degrees
 
     est = PoseEstimator.from_checkpoint()
     car = r.add(meshes.procedural_car(DEMO_CAR_SEED))
@@ -166,7 +166,8 @@ def _demo_pose(out: Path, r) -> int:
                             start_azimuths=az)[:, 0, 0]  # (N, H, W, 4)
     rng = np.random.default_rng(0)
     x = composite_batch(views, BackgroundPool().crops(len(az), views.shape[1], rng))  # (N, 3, H, W)
-    comparison = est.compare(x[:1], x)
+    orbits = est.orbits(x)  # (N, K, 2): every view encoded once
+    comparison = compare_orbits(orbits[:1], orbits, est.K)
     true = wrap_degrees(az - az[0])
     print(f"\nthe shipped model ({DEFAULT_MODEL.name}) on an unseen procedural car, elevation 20°, "
           f"photo backgrounds; pose difference from the {az[0]:g}° view:")
@@ -178,9 +179,9 @@ def _demo_pose(out: Path, r) -> int:
     err = np.abs(wrap_degrees(comparison.degrees_fourier[1:].numpy() - true[1:]))
     print(f"  median error {np.median(err):.1f}°, largest {err.max():.1f}°")
     images = (x.permute(0, 2, 3, 1).numpy() * 255).round().astype(np.uint8)
-    orbit_png = plot_orbit(out / "pose_orbit.png", est.f_pose(x).numpy(), images, az, K=est.K,
+    orbit_png = plot_orbit(out / "pose_orbit.png", orbits[:, 0].numpy(), images, az, K=est.K,
                            title="latent pose of 12 views of an unseen car (orbitnet demo)")
-    pair = est.compare(x[:1], x[5:6])
+    pair = compare_orbits(orbits[:1], orbits[5:6], est.K)
     curve_png = plot_metric_curve(out / "pose_metric.png", pair.curve[0].numpy(), pair,
                                   title=f"orbit metric M(δ): {az[0]:g}° view against {az[5]:g}°")
     print(f"wrote {orbit_png} and {curve_png}")

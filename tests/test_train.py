@@ -4,6 +4,7 @@ Everything trains a tiny network on real renders of procedural cars (``_tiny_dat
 """
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import signal
@@ -89,23 +90,12 @@ def test_loss_falls_and_logs_are_written(tmp_path):
     assert not list(tmp_path.glob(".*tmp*"))
 
 
-class Repeating:
-    """One batch, over and over (an overfitting check)."""
-
-    def __init__(self, batch):
-        self.batch = batch
-
-    def __iter__(self):
-        while True:
-            yield self.batch
-
-
 def test_anchor_term_is_logged_and_pulls_the_poses_to_their_azimuths(tmp_path):
     batch = next(iter(TinyOrbitData(batch_size=B)))
-    plain = make_trainer(tmp_path / "plain", data=Repeating(batch), steps=5)
+    plain = make_trainer(tmp_path / "plain", data=itertools.repeat(batch), steps=5)
     plain.fit()
     assert all(r["anchor"] == 0.0 for r in plain.history)
-    anchored = make_trainer(tmp_path / "anchored", data=Repeating(batch), steps=40, lr=1e-3,
+    anchored = make_trainer(tmp_path / "anchored", data=itertools.repeat(batch), steps=40, lr=1e-3,
                             anchor_weight=30.0)
     anchored.fit()
     anchor = [r["anchor"] for r in anchored.history]
