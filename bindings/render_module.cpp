@@ -170,8 +170,8 @@ PYBIND11_MODULE(_render, m) {
         .def("has_mesh", &Renderer::has_mesh, py::arg("handle"))
         .def("render_orbits",
              [](Renderer& r, const std::vector<uint32_t>& meshes, carray<float> elevations, carray<float> offsets,
-                py::object starts, py::dict lighting, float distance, float fov, uint64_t seed,
-                bool cull_backfaces, py::array out) {
+                py::object starts, py::object scales, py::dict lighting, float distance, float fov,
+                uint64_t seed, bool cull_backfaces, py::array out) {
                  OrbitRequest q;
                  q.meshes = meshes;
                  require(elevations.ndim() == 1 || elevations.ndim() == 2, "elevations must be 1-D (E,) or 2-D (B, E)");
@@ -182,6 +182,7 @@ PYBIND11_MODULE(_render, m) {
                  require(offsets.ndim() == 1, "azimuth offsets must be 1-D");
                  q.azimuth_offsets = floats(offsets);
                  if (!starts.is_none()) q.start_azimuths = floats(starts.cast<carray<float>>());
+                 if (!scales.is_none()) q.scales = floats(scales.cast<carray<float>>());
                  for (auto item : lighting) {
                      const std::string key = py::str(item.first);
                      const float value = item.second.cast<float>();
@@ -206,7 +207,7 @@ PYBIND11_MODULE(_render, m) {
                  py::gil_scoped_release release;
                  r.render_orbits(q, data, bytes);
              },
-             py::arg("meshes"), py::arg("elevations"), py::arg("offsets"), py::arg("starts"), py::arg("lighting"),
+             py::arg("meshes"), py::arg("elevations"), py::arg("offsets"), py::arg("starts"), py::arg("scales"), py::arg("lighting"),
              py::arg("distance"), py::arg("fov"), py::arg("seed"), py::arg("cull_backfaces"), py::arg("out"))
         .def("info",
              [](const Renderer& r) {

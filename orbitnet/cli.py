@@ -289,7 +289,7 @@ def _cmd_train(args) -> int:
 _TRAIN_FIELDS = {"steps", "batch_size", "preset", "lr", "stage", "stage2_start", "meshes",
                  "dataset", "backgrounds", "real", "elevations", "workers", "seed", "log_every",
                  "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device", "pair_loss",
-                 "anchor_weight", "procedural", "mesh_share"}
+                 "anchor_weight", "procedural", "mesh_share", "shape_jitter"}
 
 
 def _positive_int(text: str) -> int:
@@ -364,6 +364,10 @@ def _add_train_parser(sub) -> None:
     g.add_argument("--mesh-share", dest="mesh_share", type=float, metavar="P",
                    help="share of pairs drawn from --meshes when --procedural is also given "
                         "(default: 0.5)")
+    g.add_argument("--shape-jitter", dest="shape_jitter", type=float, metavar="J",
+                   help="shape augmentation: scale each pair's object along its length, width and "
+                        "height by factors from [1-J, 1], divided by the largest, so its "
+                        "proportions change (default: 0, off; may change on --resume)")
     g.add_argument("--workers", type=_non_negative_int, metavar="W",
                    help=f"DataLoader worker processes per rank (default: {d['workers']})")
     g = p.add_argument_group("training")

@@ -328,6 +328,13 @@ class LiveOrbitData(_PairStream):
         Per-object lighting variation in [0, 1] (see :class:`orbitnet.render.Lighting`), and
         per-object RGB gain spread (gains drawn from 1 +- color_jitter), shared by an input and
         its targets.
+    shape_jitter : float
+        Shape augmentation in [0, 1): each pair's object is scaled along its own length, width
+        and height by independent factors drawn from [1 - shape_jitter, 1], divided by the
+        largest of the three (so it keeps its size along one axis and changes its proportions;
+        test objects are unscaled). The same for both inputs and their targets, applied before
+        the turntable turn, so the azimuths stay exact. Stretches a few real cars into many
+        proportions; 0 (default) leaves them as they are and draws nothing from the stream's RNG.
     seed, rank, world_size : int
         The stream is a function of these only.
     backend, device, supersample :
@@ -343,7 +350,7 @@ class LiveOrbitData(_PairStream):
                  meshes=None, procedural: int | None = None, mesh_share: float = 0.5, elevations: Sequence[float] = PAPER_ELEVATIONS,
                  continuous: bool = True, backgrounds: str | os.PathLike | None = None,
                  background_prob: float = 1.0, lighting_jitter: float = 0.5, color_jitter: float = 0.15,
-                 seed: int = 0, rank: int = 0, world_size: int = 1, backend: str = "auto",
+                 shape_jitter: float = 0.0, seed: int = 0, rank: int = 0, world_size: int = 1, backend: str = "auto",
                  device: int | None = None, supersample: int = 2, cache: int = 512,
                  up: str = "auto", forward: str = "auto"):
         super().__init__(batch_size, K, steps_per_batch, seed, rank, world_size)
@@ -355,8 +362,9 @@ class LiveOrbitData(_PairStream):
         for name, v in (("background_prob", background_prob), ("lighting_jitter", lighting_jitter)):
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"{name} must be within [0, 1], got {v}")
-        if not 0.0 <= color_jitter < 1.0:
-            raise ValueError(f"color_jitter must be within [0, 1), got {color_jitter}")
+        for name, v in (("color_jitter", color_jitter), ("shape_jitter", shape_jitter)):
+            if not 0.0 <= v < 1.0:
+                raise ValueError(f"{name} must be within [0, 1), got {v}")
         if procedural is None:
             procedural = 256 if meshes is None else 0
         if isinstance(procedural, bool) or not isinstance(procedural, (int, np.integer)) or procedural < 0:
@@ -384,6 +392,7 @@ class LiveOrbitData(_PairStream):
         self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
         self.background_prob = float(background_prob)
         self.lighting_jitter, self.color_jitter = float(lighting_jitter), float(color_jitter)
+        self.shape_jitter = float(shape_jitter)
         self.backend, self.device, self.supersample = backend, device, supersample
         self.cache_size, self.up, self.forward = int(cache), up, forward
         self._renderer = None
@@ -435,12 +444,17 @@ class LiveOrbitData(_PairStream):
         else:
             theta = rng.integers(K, size=(2, B)) * (360.0 / K)
         offsets = np.concatenate([[0.0], steps * (360.0 / K)])
+        scales = None
+        if self.shape_jitter > 0:
+            scales = 1.0 - self.shape_jitter * rng.random((B, 3))
+            scales /= scales.max(axis=1, keepdims=True)
+            scales = np.concatenate([scales, scales])  # an object keeps its shape across the pair
         # Objects 0..B-1 are the first inputs, B..2B-1 the second: one call renders everything.
         views = renderer.render_orbits(refs + refs, azimuths=offsets,
                                        elevations=np.concatenate([elevation, elevation])[:, None],
                                        start_azimuths=np.concatenate([theta[0], theta[1]]),
                                        lighting={"jitter": self.lighting_jitter},
-                                       seed=int(rng.integers(2**31)))[:, 0]  # (2B, 1+S, H, W, 4)
+                                       seed=int(rng.integers(2**31)), scales=scales)[:, 0]  # (2B, 1+S, H, W, 4)
         gains = None
         if self.color_jitter > 0:
             g = rng.uniform(1 - self.color_jitter, 1 + self.color_jitter, size=(B, 3)).astype(np.float32)

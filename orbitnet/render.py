@@ -301,7 +301,8 @@ class Renderer:
                       start_azimuths: float | Sequence[float] | None = None,
                       lighting: Lighting | Mapping[str, float] | None = None, seed: int = 0,
                       out: np.ndarray | None = None, distance: float = 3.0, fov: float = 40.0,
-                      cull_backfaces: bool = False) -> np.ndarray:
+                      cull_backfaces: bool = False,
+                      scales: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
         """Render the turntable orbit of every mesh at every elevation, in one batched pass.
 
         Parameters
@@ -328,6 +329,10 @@ class Renderer:
             Skip triangles facing away from the camera (counter-clockwise is front). Only for
             closed, consistently wound meshes such as the procedural cars, whose images do not
             change; 1.3-1.8x faster on a software rasteriser.
+        scales : sequence (3,) or array (B, 3), optional
+            Scale of each mesh along its own canonical axes (x length, y width, z height), in
+            (0, 1], applied before the turntable turn: stretches proportions without changing
+            the azimuth (shape augmentation). Default: unscaled.
 
         Returns
         -------
@@ -361,6 +366,17 @@ class Renderer:
                 raise ValueError(f"start_azimuths must be a scalar or have shape ({B},), got {starts.shape}")
             # Reduce in double precision so continuous azimuths keep their precision in float32.
             starts = np.mod(starts, 360.0).astype(np.float32)
+        scale = None
+        if scales is not None:
+            scale = np.asarray(scales, dtype=np.float64)
+            if scale.shape == (3,):
+                scale = np.broadcast_to(scale, (B, 3))
+            if scale.shape != (B, 3):
+                raise ValueError(f"scales must have shape (3,) or ({B}, 3), got {scale.shape}")
+            if not np.all(np.isfinite(scale)) or np.any(scale <= 0) or np.any(scale > 1):
+                raise ValueError("scales must be within (0, 1] (a scaled mesh must stay inside its unit "
+                                 f"sphere), got values from {scale.min():g} to {scale.max():g}")
+            scale = np.ascontiguousarray(scale, dtype=np.float32).reshape(-1)
         if lighting is None:
             light = {}
         elif isinstance(lighting, Lighting):
@@ -387,7 +403,7 @@ class Renderer:
                 raise ValueError("out must be C-contiguous and writeable")
         if B == 0:
             return out
-        self._impl.render_orbits(handles, elev, offsets.astype(np.float32), starts, light, float(distance),
+        self._impl.render_orbits(handles, elev, offsets.astype(np.float32), starts, scale, light, float(distance),
                                  float(fov), int(seed), bool(cull_backfaces), out)
         return out
 

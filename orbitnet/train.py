@@ -85,7 +85,7 @@ METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "an
                   "real_radius", "real_pair", "samples_per_s", "data_wait", "elapsed_s")
 #: Fields of a :class:`TrainConfig` that ``--resume`` may change; the others are the run's.
 RESUME_OVERRIDABLE = frozenset({
-    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers",
+    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers", "shape_jitter",
     "log_every", "sample_every", "checkpoint_every", "keep_checkpoints", "device", "progress",
     "tensorboard", "plots"})
 
@@ -160,6 +160,11 @@ class TrainConfig:
         ``mesh_share`` and from the procedural cars otherwise.
     mesh_share : float
         See ``procedural``.
+    shape_jitter : float
+        Live rendering's shape augmentation in [0, 1): per-pair scale factors along each
+        object's length, width and height drawn from [1 - shape_jitter, 1] and divided by
+        the largest (see
+        :class:`orbitnet.data.LiveOrbitData`); 0 turns it off. May change on ``--resume``.
     """
 
     steps: int = 15000
@@ -192,6 +197,7 @@ class TrainConfig:
     anchor_weight: float = 0.0
     procedural: Optional[int] = None
     mesh_share: float = 0.5
+    shape_jitter: float = 0.0
 
     def __post_init__(self) -> None:
         self.elevations = tuple(float(e) for e in self.elevations)
@@ -225,6 +231,9 @@ class TrainConfig:
                 raise ValueError("procedural is 0 and no meshes were given: nothing to render")
         if not isinstance(self.mesh_share, (int, float)) or not 0.0 < self.mesh_share < 1.0:
             raise ValueError(f"mesh_share must be within (0, 1), got {self.mesh_share!r}")
+        if isinstance(self.shape_jitter, bool) or not isinstance(self.shape_jitter, (int, float)) \
+                or not 0.0 <= self.shape_jitter < 1.0:
+            raise ValueError(f"shape_jitter must be within [0, 1), got {self.shape_jitter!r}")
         if self.pair_loss not in ("circle", "paper"):
             raise ValueError(f"pair_loss must be 'circle' or 'paper', got {self.pair_loss!r}")
         if self.preset not in ("auto", "paper", "cpu"):
@@ -248,6 +257,8 @@ class TrainConfig:
         if self.real is not None and self.stage == 1 and self.stage2_start is None:
             raise ValueError("real images feed stage 2 only: also give stage 2 (--stage 2) or "
                              "the step to switch at (--stage2-start STEP)")
+        if self.dataset is not None and self.shape_jitter > 0:
+            raise ValueError("shape_jitter applies to live rendering, but a static dataset was given")
         if self.dataset is not None and self.meshes is not None:
             raise ValueError("meshes applies to live rendering, but a static dataset was given "
                              "(--meshes and --dataset exclude each other)")
@@ -402,8 +413,8 @@ def make_data(config: TrainConfig, model_config: OrbitNetConfig,
                              f"{model_config.image_size} images")
         return source
     return data.LiveOrbitData(meshes=config.meshes, procedural=config.procedural,
-                              mesh_share=config.mesh_share, elevations=config.elevations,
-                              size=model_config.image_size, **common)
+                              mesh_share=config.mesh_share, shape_jitter=config.shape_jitter,
+                              elevations=config.elevations, size=model_config.image_size, **common)
 
 
 def make_real_data(config: TrainConfig, model_config: OrbitNetConfig,

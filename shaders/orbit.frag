@@ -24,7 +24,7 @@ void main() {
     if (layer >= 0.0) base *= texture(u_textures, vec3(v_uv, layer));
     if (base.a < 0.05) discard;  // cut-out decals
 
-    int t = v_slot * 7;
+    int t = v_slot * 8;
     vec4 turn = texelFetch(u_views, t + 4);
     vec4 light = texelFetch(u_views, t + 5);
     vec3 camera = texelFetch(u_views, t + 6).xyz;

@@ -2,11 +2,12 @@
 #extension GL_ARB_shader_viewport_layer_array : enable
 #extension GL_AMD_vertex_shader_layer : enable
 // One instance per view, each drawn into its own layer of a 2D array framebuffer, so a view's
-// pixels never depend on where it sits in the batch. The view's parameters come from u_views (7 RGBA32F texels per slot):
+// pixels never depend on where it sits in the batch. The view's parameters come from u_views (8 RGBA32F texels per slot):
 //   0..3  view-projection matrix columns (camera at the view's elevation)
 //   4     (cos azimuth, sin azimuth, ambient, diffuse)
 //   5     (direction towards the light, world, xyz; specular)
 //   6     (camera position, world, xyz; unused)
+//   7     (object scale along its own x, y, z before the turn; unused)
 // Views are drawn upside down (y negated, which is exact) so that reading the array back yields
 // (view, row from the top, column, RGBA).
 
@@ -28,14 +29,18 @@ flat out int v_slot;
 
 void main() {
     int slot = int(a_slot);
-    int t = slot * 7;
+    int t = slot * 8;
     mat4 view_projection = mat4(texelFetch(u_views, t), texelFetch(u_views, t + 1),
                                 texelFetch(u_views, t + 2), texelFetch(u_views, t + 3));
     vec4 turn = texelFetch(u_views, t + 4);
     float c = turn.x, s = turn.y;
-    // Turntable: rotate the object about +z by its azimuth.
-    vec3 p = vec3(c * a_position.x - s * a_position.y, s * a_position.x + c * a_position.y, a_position.z);
-    vec3 n = vec3(c * a_normal.x - s * a_normal.y, s * a_normal.x + c * a_normal.y, a_normal.z);
+    // Scale the object along its own axes (normals by the inverse), then turn it about +z by
+    // its azimuth.
+    vec3 scale = texelFetch(u_views, t + 7).xyz;
+    vec3 q = a_position * scale;
+    vec3 m = a_normal / scale;
+    vec3 p = vec3(c * q.x - s * q.y, s * q.x + c * q.y, q.z);
+    vec3 n = vec3(c * m.x - s * m.y, s * m.x + c * m.y, m.z);
     vec4 clip = view_projection * vec4(p, 1.0);
 
     clip.y = -clip.y;

@@ -53,6 +53,27 @@ def test_targets_are_the_orbit_of_the_input():
         assert torch.allclose(bb.target1[i], want_t, atol=1 / 255)
 
 
+def test_shape_jitter_stretches_an_object_the_same_way_on_both_sides_of_a_pair():
+    # On the K-grid the second target orbit is the first one shifted by the pair's difference;
+    # that holds only if both sides drew the same scaled object at exact azimuths.
+    common = dict(batch_size=3, K=12, steps_per_batch=None, size=32, meshes=[meshes.procedural_car(5)],
+                  background_prob=0.0, lighting_jitter=0.0, color_jitter=0.0, continuous=False)
+    jittered = LiveOrbitData(**common, shape_jitter=0.5).make_batch(0)
+    plain = LiveOrbitData(**common).make_batch(0)
+    # The labels do not depend on the jitter (it is drawn after them).
+    for name in ("theta1", "theta2", "elevation", "steps"):
+        assert torch.equal(getattr(jittered, name), getattr(plain, name))
+    for i in range(3):
+        n = int(round(float(jittered.pose_diff[i]))) % 12
+        assert torch.allclose(jittered.target2[i], torch.roll(jittered.target1[i], -n, dims=0), atol=2 / 255)
+    # Shrunk along random axes: each object covers less than its unscaled self, and not all by
+    # the same factor.
+    area = lambda t: (t.sum(dim=2) > 0).float().mean(dim=(1, 2, 3))  # noqa: E731  (B, S, 3, H, W) -> (B,)
+    ratio = area(jittered.target1) / area(plain.target1)
+    assert torch.all(ratio < 0.98) and torch.all(ratio > 0.2)
+    assert float(ratio.max() - ratio.min()) > 0.02
+
+
 def test_inputs_have_backgrounds_and_targets_do_not(live):
     b = live.make_batch(1)
     corner_x = b.x1[:, :, :3, :3]
@@ -136,6 +157,8 @@ def test_bad_meshes_are_skipped_with_a_warning(tmp_path):
     ({"steps_per_batch": 40}, r"steps_per_batch must be within \[1, K=36\]"),
     ({"elevations": [100]}, r"elevations must be a non-empty list within \[-90, 90\]"),
     ({"lighting_jitter": 2}, r"lighting_jitter must be within \[0, 1\]"),
+    ({"shape_jitter": 1.0}, r"shape_jitter must be within \[0, 1\), got 1.0"),
+    ({"shape_jitter": -0.1}, r"shape_jitter must be within \[0, 1\)"),
     ({"rank": 2, "world_size": 2}, r"rank must be within \[0, world_size=2\)"),
     ({"meshes": "/nonexistent/meshes"}, "meshes: /nonexistent/meshes is not a directory"),
     ({"backgrounds": "/nonexistent/photos"}, "backgrounds: /nonexistent/photos is not a directory"),

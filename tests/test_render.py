@@ -41,6 +41,27 @@ def test_silhouette_area_follows_azimuth(renderer):
     renderer.unload(m)
 
 
+def test_scales_stretch_the_mesh_along_its_own_axes(renderer):
+    # A cube scaled by (1, 0.5, 0.25) must look like a box of those proportions at every azimuth:
+    # the scale acts before the turntable turn, so the pose is unchanged.
+    c = meshes.cube()
+    cube = renderer.add_mesh(c.vertices, c.faces, normalize=False)
+    box = renderer.add_mesh(c.vertices * np.array([1.0, 0.5, 0.25], np.float32), c.faces, normalize=False)
+    az = [0.0, 30.0, 90.0, 200.0]
+    scaled = renderer.render_orbits([cube, cube], azimuths=az, elevations=[-10, 40],
+                                    scales=[[1.0, 0.5, 0.25], [1.0, 1.0, 1.0]])
+    boxes = renderer.render_orbits([box], azimuths=az, elevations=[-10, 40])[0]
+    assert np.abs(scaled[0].astype(int) - boxes.astype(int)).max() <= 1
+    plain = renderer.render_orbits([cube], azimuths=az, elevations=[-10, 40])[0]
+    assert np.array_equal(scaled[1], plain)  # per-mesh: the second keeps its shape
+    assert coverage(scaled[0, 0, 0]) < 0.6 * coverage(plain[0, 0])
+    # (3,) applies to every mesh.
+    both = renderer.render_orbits([cube, cube], azimuths=az, elevations=[-10, 40], scales=[1.0, 0.5, 0.25])
+    assert np.array_equal(both[0], both[1]) and np.array_equal(both[0], scaled[0])
+    renderer.unload(cube)
+    renderer.unload(box)
+
+
 def test_mirror_symmetric_mesh_gives_mirrored_views(renderer):
     # Box symmetric about the x-z plane, light in that plane: azimuth +a and -a are mirror images.
     v, f = box_arrays(1.0, 0.4, 0.3)
@@ -260,6 +281,10 @@ def test_bad_renderer_arguments(kwargs, message):
     ({"distance": 0.5}, r"camera distance must be > 1"),
     ({"fov": 180}, r"fov must be within \(0, 180\) degrees"),
     ({"seed": -1}, r"seed must be a non-negative integer"),
+    ({"scales": [1, 1]}, r"scales must have shape \(3,\) or \(1, 3\), got \(2,\)"),
+    ({"scales": [1, 0, 1]}, r"scales must be within \(0, 1\]"),
+    ({"scales": [1, 1.5, 1]}, r"scales must be within \(0, 1\] .*to 1.5"),
+    ({"scales": [1, float("nan"), 1]}, r"scales must be within \(0, 1\]"),
     ({"out": np.zeros((1, 1, 36, 32, 32, 3), np.uint8)}, r"out must be a uint8 array of shape \(1, 1, 36, 32, 32, 4\)"),
     ({"out": np.zeros((1, 1, 36, 32, 32, 4), np.float32)}, r"out must be a uint8 array"),
 ])

@@ -241,6 +241,9 @@ def test_resume_refuses_to_change_the_run(tmp_path):
     make_trainer(tmp_path, steps=2).fit()
     with pytest.raises(ValueError, match="batch_size is 4 in the run being resumed"):
         Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), batch_size=8)
+    # Data augmentation may change (it is not part of the model or its state).
+    assert Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), steps=3,
+                                   shape_jitter=0.3).config.shape_jitter == 0.3
     with pytest.raises(ValueError, match="no checkpoint"):
         Trainer.from_checkpoint(tmp_path / "plots")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
@@ -380,6 +383,7 @@ def test_sigterm_to_the_whole_process_group_with_workers_saves_cleanly(tmp_path)
     (dict(procedural=-2), "procedural must be an integer >= 0"),
     (dict(procedural=0), "procedural is 0 and no meshes were given"),
     (dict(mesh_share=1.0), r"mesh_share must be within \(0, 1\)"),
+    (dict(shape_jitter=1.0), r"shape_jitter must be within \[0, 1\), got 1.0"),
 ])
 def test_bad_config(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -393,6 +397,8 @@ def test_bad_config_combinations(tmp_path):
         TrainConfig(meshes=os.fspath(tmp_path), dataset=os.fspath(tmp_path))
     with pytest.raises(ValueError, match="unknown TrainConfig fields"):
         TrainConfig.from_dict({"stepz": 3})
+    with pytest.raises(ValueError, match="shape_jitter applies to live rendering"):
+        TrainConfig(dataset=os.fspath(tmp_path), shape_jitter=0.2)
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")

@@ -17,7 +17,7 @@ namespace orbit {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr int kTexelsPerView = 7;
+constexpr int kTexelsPerView = 8;
 constexpr int kTexelsPerMaterial = 2;
 
 /// First-fit allocator of [offset, offset + size) ranges inside a growable capacity.
@@ -629,6 +629,11 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
     ORBIT_CHECK_ARG(r.start_azimuths.empty() || r.start_azimuths.size() == B,
                     "start_azimuths must hold one value per mesh (", B, "), got ", r.start_azimuths.size());
     for (float a : r.start_azimuths) ORBIT_CHECK_ARG(finite(a), "start_azimuths must be finite, got ", a);
+    ORBIT_CHECK_ARG(r.scales.empty() || r.scales.size() == 3 * B,
+                    "scales must hold three values per mesh (", 3 * B, "), got ", r.scales.size());
+    for (float s : r.scales)
+        ORBIT_CHECK_ARG(finite(s) && s > 0.f && s <= 1.f,
+                        "scales must be within (0, 1] (the mesh must stay inside its unit sphere), got ", s);
     for (uint32_t m : r.meshes)
         ORBIT_CHECK_ARG(d.meshes.count(m), "unknown mesh handle ", m, " (unloaded, or from another renderer)");
     const Lighting& L = r.lighting;
@@ -647,7 +652,7 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
     ORBIT_CHECK_ARG(out_size == need, "output buffer holds ", out_size, " bytes, ", need, " needed");
     if (need == 0) return;
 
-    // Per-object lighting, then per-view parameters (7 texels each).
+    // Per-object lighting, then per-view parameters (kTexelsPerView texels each).
     struct ObjectLight { glm::vec3 dir; float ambient, diffuse; };
     std::vector<ObjectLight> lights(B);
     for (size_t b = 0; b < B; ++b) {
@@ -678,9 +683,11 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
         const double az = ((r.start_azimuths.empty() ? 0.0 : double(r.start_azimuths[b])) +
                            double(r.azimuth_offsets[k])) * kPi / 180;
         const ObjectLight& ol = lights[b];
-        const float rest[12] = {float(std::cos(az)), float(std::sin(az)), ol.ambient, ol.diffuse,
+        const float* sc = r.scales.empty() ? nullptr : &r.scales[3 * b];
+        const float rest[16] = {float(std::cos(az)), float(std::sin(az)), ol.ambient, ol.diffuse,
                                 ol.dir.x, ol.dir.y, ol.dir.z, L.specular,
-                                eye.x, eye.y, eye.z, 0.f};
+                                eye.x, eye.y, eye.z, 0.f,
+                                sc ? sc[0] : 1.f, sc ? sc[1] : 1.f, sc ? sc[2] : 1.f, 0.f};
         std::memcpy(t + 16, rest, sizeof rest);
     };
 

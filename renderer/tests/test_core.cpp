@@ -115,6 +115,27 @@ int main() {
         r.render_orbits(bad, o.data(), o.size());
     }, "elevations must be within [-90, 90] degrees, got 120"));
     EXPECT(throws<orbit::ArgumentError>([&] {
+        orbit::OrbitRequest bad = req;
+        bad.scales = {1.f, 1.f};
+        std::vector<uint8_t> o(r.output_size(bad));
+        r.render_orbits(bad, o.data(), o.size());
+    }, "scales must hold three values per mesh (3), got 2"));
+    EXPECT(throws<orbit::ArgumentError>([&] {
+        orbit::OrbitRequest bad = req;
+        bad.scales = {1.f, 2.f, 1.f};
+        std::vector<uint8_t> o(r.output_size(bad));
+        r.render_orbits(bad, o.data(), o.size());
+    }, "scales must be within (0, 1]"));
+    {
+        // Halving the length of the long box shortens its side view.
+        orbit::OrbitRequest half = req;
+        half.scales = {0.5f, 1.f, 1.f};
+        std::vector<uint8_t> o(r.output_size(half));
+        r.render_orbits(half, o.data(), o.size());
+        EXPECT(coverage(o, 1, 32) < 0.7 * side_on);
+        EXPECT(coverage(o, 0, 32) > 10);  // end-on it is still there (smaller: its near face moved away)
+    }
+    EXPECT(throws<orbit::ArgumentError>([&] {
         orbit::RendererOptions zero;
         zero.size = 0;
         orbit::Renderer rr(zero);

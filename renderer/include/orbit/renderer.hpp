@@ -69,6 +69,10 @@ struct OrbitRequest {
     int num_elevations = 0;                 ///< E.
     std::vector<float> azimuth_offsets;     ///< K offsets from each mesh's start azimuth.
     std::vector<float> start_azimuths;      ///< B values, or empty for zeros.
+    /// Per-mesh scale along the canonical axes (x: length, y: width, z: height), 3 * B values
+    /// in (0, 1], or empty for ones. Applied before the turntable rotation, so a mesh keeps its
+    /// azimuth; at most 1 so it stays inside the unit sphere the camera is set up for.
+    std::vector<float> scales;
     Lighting lighting;
     Camera camera;
     uint64_t seed = 0;                      ///< Seeds the per-object lighting jitter.
