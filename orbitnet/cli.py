@@ -252,6 +252,8 @@ def _cmd_train(args) -> int:
                       f"{cfg.procedural} procedural cars")
         else:
             source = f"live rendering of {cfg.meshes or 'the built-in procedural cars'}"
+        if cfg.shape_jitter and not cfg.dataset:
+            source += f", proportions jittered by up to {cfg.shape_jitter:.0%}"
         views = mcfg.decode_views or mcfg.K
         print(f"orbitnet train: {source}; {trainer.dist.world_size} process(es) on "
               f"{trainer.device}; network {list(mcfg.conv_widths)} decoding {views} of "
