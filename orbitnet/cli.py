@@ -503,6 +503,9 @@ def _cmd_eval(args) -> int:
           f"absolute pose: {p['absolute_views']} views gauged against {p['reference']['mesh']} "
           f"at {p['reference']['azimuth']:g} degrees")
     print(result.table())
+    if len(p["meshes"]) > 1:
+        print()
+        print(result.per_mesh_table())
     if args.json:
         doc = result.to_json()
         doc["checkpoint"] = str(args.checkpoint) if args.checkpoint else "shipped model"

@@ -140,13 +140,15 @@ _HEADERS = {"n": "n", "accuracy_36": "acc-36", "within_5": "<=5°", "accuracy_24
             "accurate": "<15°", "nearby": "nearby", "other": "other", "opposite": "opposite"}
 
 
-def format_reports(reports: Mapping[str, Mapping[str, float]]) -> str:
+def format_reports(reports: Mapping[str, Mapping[str, float]], label: str = "estimate") -> str:
     """A text table, one row per named report (fractions as percentages, errors in degrees).
 
     Parameters
     ----------
     reports : mapping name -> :func:`pose_report` dict
         Nested mappings (``{"relative": {"bin": r, ...}}``) are flattened to ``relative/bin``.
+    label : str
+        Heading of the first column.
     """
     flat: Dict[str, Mapping[str, float]] = {}
 
@@ -161,9 +163,9 @@ def format_reports(reports: Mapping[str, Mapping[str, float]]) -> str:
     walk("", reports)
     if not flat:
         raise ValueError("no reports to format")
-    width = max(len("estimate"), *(len(k) for k in flat))
+    width = max(len(label), *(len(k) for k in flat))
     cols = [k for k in REPORT_KEYS]
-    head = f"{'estimate':<{width}}" + "".join(f" {_HEADERS[c]:>8}" for c in cols)
+    head = f"{label:<{width}}" + "".join(f" {_HEADERS[c]:>8}" for c in cols)
     lines = [head, "-" * len(head)]
     for name, r in flat.items():
         cells = []
@@ -302,9 +304,40 @@ class MeshEvaluation:
         """The reports as a text table (:func:`format_reports`)."""
         return format_reports(self.reports)
 
+    def per_mesh(self, estimate: str = "fourier") -> Dict[str, Dict[str, Dict[str, float]]]:
+        """Reports of one estimator for each mesh: ``{mesh: {"relative": report, "absolute": report}}``.
+
+        Which object a model fails on says more than the aggregate (a shape unlike any training
+        car, a symmetric body); the counts add up to the aggregate's.
+        """
+        if estimate not in METHODS:
+            raise ValueError(f"estimate must be one of {list(METHODS)}, got {estimate!r}")
+        out: Dict[str, Dict[str, Dict[str, float]]] = {}
+        for m, name in enumerate(self.protocol["meshes"]):
+            out[name] = {}
+            for task, data in (("relative", self.relative), ("absolute", self.absolute)):
+                sel = data["mesh"] == m
+                if np.any(sel):
+                    out[name][task] = pose_report(data[estimate][sel], data["true"][sel])
+        return out
+
+    def per_mesh_table(self, estimate: str = "fourier", task: str = "relative") -> str:
+        """:meth:`per_mesh` of one task as a text table, one row per mesh (by file name)."""
+        rows = {}
+        for name, reports in self.per_mesh(estimate).items():
+            if task in reports:
+                label = Path(name).stem if Path(name).suffix else name
+                while label in rows:
+                    label += "'"
+                rows[label] = reports[task]
+        if not rows:
+            raise ValueError(f"no {task} reports per mesh")
+        return format_reports(rows, label=f"{task} ({estimate}), mesh")
+
     def to_json(self) -> Dict[str, Any]:
-        """Protocol and reports as plain JSON-able values (no per-sample arrays)."""
-        return {"protocol": self.protocol, "reports": self.reports}
+        """Protocol, reports and per-mesh reports (Fourier estimate) as plain JSON-able values
+        (no per-sample arrays)."""
+        return {"protocol": self.protocol, "reports": self.reports, "per_mesh": self.per_mesh()}
 
 
 def _mesh_sources(meshes) -> list:

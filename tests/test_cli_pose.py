@@ -78,6 +78,7 @@ def test_cli_eval_with_checkpoint(tmp_path, capsys):
     meshes = tmp_path / "meshes"
     meshes.mkdir()
     procedural_car(4).save_ply(meshes / "car4.ply")
+    procedural_car(9).save_ply(meshes / "car9.ply")
     model = tiny_model()
     torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, tmp_path / "m.pt")
     report, plot_dir = tmp_path / "out" / "report.json", tmp_path / "plots"
@@ -87,9 +88,12 @@ def test_cli_eval_with_checkpoint(tmp_path, capsys):
     assert rc == 0
     out = capsys.readouterr().out
     assert "relative/bin" in out and "absolute/fourier" in out and "acc-36" in out
+    # Two meshes: a table per mesh too.
+    assert "relative (fourier), mesh" in out and "\ncar4 " in out and "\ncar9 " in out
     doc = json.loads(report.read_text())
     assert doc["protocol"]["elevations"] == [0.0, 30.0] and doc["protocol"]["backgrounds"] == "black"
-    assert doc["reports"]["relative"]["bin"]["n"] == 2 * 6 and doc["checkpoint"].endswith("m.pt")
+    assert doc["reports"]["relative"]["bin"]["n"] == 2 * 2 * 6 and doc["checkpoint"].endswith("m.pt")
+    assert [r["relative"]["n"] for r in doc["per_mesh"].values()] == [2 * 6, 2 * 6]
     for name in ("orbit", "errors_relative", "errors_absolute", "confusion_relative", "confusion_absolute"):
         png_size(plot_dir / f"{name}.png")
     assert main(["eval", "--meshes", str(tmp_path / "nothing"), "--checkpoint", str(tmp_path / "m.pt")]) == 2

@@ -154,6 +154,19 @@ def test_evaluate_meshes_mechanics(renderer32):
     doc = json.loads(json.dumps(res.to_json()))
     assert doc["protocol"]["relative_pairs"] == 24 and doc["protocol"]["backgrounds"] == "scikit-image photographs"
     assert "relative/fourier" in res.table()
+    # Per mesh: counts add up, and the aggregate accuracy is the count-weighted mean of the meshes'.
+    per = res.per_mesh()
+    assert list(per) == [c.name for c in cars] and doc["per_mesh"].keys() == per.keys()
+    for task, n in (("relative", 12), ("absolute", 8)):
+        assert [per[c.name][task]["n"] for c in cars] == [n, n]
+        for key in ("accuracy_36", "within_30", "opposite"):
+            mean = np.mean([per[c.name][task][key] for c in cars])
+            assert mean == pytest.approx(res.reports[task]["fourier"][key])
+    table = res.per_mesh_table()
+    assert table.splitlines()[0].startswith("relative (fourier), mesh")
+    assert all(c.name in table for c in cars)
+    with pytest.raises(ValueError, match="estimate must be one of"):
+        res.per_mesh("median")
     # Same seed, same azimuths and estimates.
     again = evaluate_meshes(est, cars, elevations=[0, 20], backgrounds=BackgroundPool(), renderer=renderer32,
                             views=4, seed=3)
