@@ -40,6 +40,17 @@ def _parse_elevations(text: str) -> list[float]:
         raise argparse.ArgumentTypeError(f"elevations must be START:STOP[:STEP] or a comma list, got {text!r}")
 
 
+def _int_list(text: str, option: str) -> list[int]:
+    """A comma list of integers (``1,2,5``); ValueError naming the option otherwise."""
+    try:
+        values = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        values = []
+    if not values:
+        raise ValueError(f"{option} must be train, test, all or a comma list of sequence numbers, got {text!r}")
+    return values
+
+
 def _collect_meshes(inputs: list[str]) -> list[Path]:
     files: list[Path] = []
     for item in inputs:
@@ -481,31 +492,52 @@ def _cmd_eval(args) -> int:
     from .evaluate import angular_error, evaluate_meshes
     from .render import Renderer
 
-    meshes = find_meshes(args.meshes)
-    backgrounds = None if args.backgrounds == "none" else \
-        BackgroundPool(None if args.backgrounds == "skimage" else args.backgrounds)
     renderer = Renderer(size=est.image_size, backend=args.backend, device=args.gl_device)
     info = renderer.info()
-    print(f"orbitnet eval: {len(meshes)} meshes, elevations {', '.join(f'{e:g}' for e in args.elevations)}, "
-          f"{args.views} views each, backgrounds: {backgrounds.source if backgrounds else 'black'}; "
-          f"renderer {info['backend']} ({info['gl_renderer']}); model K={est.K} on {est.device}",
-          file=sys.stderr)
+    where = f"renderer {info['backend']} ({info['gl_renderer']}); model K={est.K} on {est.device}"
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        result = evaluate_meshes(est, meshes, elevations=args.elevations, backgrounds=backgrounds,
-                                 renderer=renderer, views=args.views, pairs=args.pairs,
-                                 reference=args.reference, reference_azimuth=args.reference_azimuth,
-                                 seed=args.seed, up=args.up, forward=args.forward)
+        if args.meshes is not None:
+            meshes = find_meshes(args.meshes)
+            backgrounds = None if args.backgrounds == "none" else \
+                BackgroundPool(None if args.backgrounds == "skimage" else args.backgrounds)
+            print(f"orbitnet eval: {len(meshes)} meshes, elevations "
+                  f"{', '.join(f'{e:g}' for e in args.elevations)}, {args.views} views each, backgrounds: "
+                  f"{backgrounds.source if backgrounds else 'black'}; {where}", file=sys.stderr)
+            result = evaluate_meshes(est, meshes, elevations=args.elevations, backgrounds=backgrounds,
+                                     renderer=renderer, views=args.views, pairs=args.pairs,
+                                     reference=args.reference, reference_azimuth=args.reference_azimuth,
+                                     seed=args.seed, up=args.up, forward=args.forward)
+            grouping = "views of the same mesh and elevation"
+        else:
+            from .datasets import EPFLCars, Pascal3DCars
+            from .evaluate import evaluate_dataset
+
+            if args.epfl is not None:
+                split = args.split
+                if split not in ("train", "test", "all"):
+                    split = _int_list(split, "--split")
+                dataset = EPFLCars(args.epfl, split=split)
+                grouping = "frames of the same EPFL sequence"
+            else:
+                dataset = Pascal3DCars(args.pascal3d, subset=args.subset)
+                grouping = ""
+            print(f"orbitnet eval: {type(dataset).__name__} {len(dataset)} images from "
+                  f"{args.epfl or args.pascal3d}; {where}", file=sys.stderr)
+            result = evaluate_dataset(est, dataset, renderer, reference=args.reference,
+                                      reference_azimuth=args.reference_azimuth,
+                                      reference_elevation=args.reference_elevation, pairs=args.pairs,
+                                      seed=args.seed, up=args.up, forward=args.forward)
     for w in caught:
         print(f"orbitnet: warning: {w.message}", file=sys.stderr)
     p = result.protocol
-    print(f"relative pose: {p['relative_pairs']} pairs of views of the same mesh and elevation; "
-          f"absolute pose: {p['absolute_views']} views gauged against {p['reference']['mesh']} "
+    relative = f"relative pose: {p['relative_pairs']} pairs of {grouping}; " if p["relative_pairs"] else ""
+    print(f"{relative}absolute pose: {p['absolute_views']} views gauged against {p['reference']['mesh']} "
           f"at {p['reference']['azimuth']:g} degrees")
     print(result.table())
     if len(p["meshes"]) > 1:
         print()
-        print(result.per_mesh_table())
+        print(result.per_mesh_table(task="relative" if p["relative_pairs"] else "absolute"))
     if args.json:
         doc = result.to_json()
         doc["checkpoint"] = str(args.checkpoint) if args.checkpoint else "shipped model"
@@ -520,6 +552,8 @@ def _cmd_eval(args) -> int:
         written = [plots.plot_orbit(out / "orbit.png", v["f_pose"], v["images"], v["azimuths"], K=est.K,
                                     title=f"latent orbit: {Path(v['mesh']).name}, elevation {v['elevation']:g}")]
         for task, data in (("relative", result.relative), ("absolute", result.absolute)):
+            if not data:
+                continue
             errors = {m: angular_error(data[m], data["true"]) for m in ("bin", "fourier")}
             written.append(plots.plot_error_histogram(out / f"errors_{task}.png", errors,
                                                       title=f"{task} pose errors"))
@@ -550,14 +584,27 @@ def _add_pose_parsers(sub) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="also plot the orbit metric curve M(delta)")
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("eval", parents=[model], help="evaluate relative and absolute pose on rendered meshes",
+    p = sub.add_parser("eval", parents=[model], help="evaluate relative and absolute pose on rendered meshes "
+                                                     "or on EPFL / PASCAL3D+ photographs",
                        description="Render turntables of meshes the model has not seen (random continuous "
                                    "azimuths, photo backgrounds) and report relative pose over pairs of views "
                                    "of the same mesh and absolute pose gauged against a synthetic reference: "
                                    "accuracy-36, within 5 degrees, 24-bin accuracy, within 30 degrees, "
-                                   "median error and the error modes (nearby, other, opposite).")
-    p.add_argument("--meshes", required=True, metavar="DIR", help="folder of held-out meshes (any format "
-                                                                 "assimp reads; ShapeNetCore trees work)")
+                                   "median error and the error modes (nearby, other, opposite). With --epfl "
+                                   "or --pascal3d, the same reports on the paper's benchmark photographs "
+                                   "(relative pose within each EPFL test sequence; absolute pose of every "
+                                   "image: PASCAL3D+'s 24-bin viewpoint accuracy is acc-24).")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--meshes", metavar="DIR", help="folder of held-out meshes (any format "
+                                                     "assimp reads; ShapeNetCore trees work)")
+    src.add_argument("--epfl", metavar="ROOT", help="an EPFL Multi-View Car folder (holding tripod-seq.txt)")
+    src.add_argument("--pascal3d", metavar="ROOT", help="a PASCAL3D+ folder (Annotations/, Images/)")
+    p.add_argument("--split", default="test", help="EPFL sequences: test (11-20, default), train (1-10), all, "
+                                                   "or a comma list")
+    p.add_argument("--subset", default="car_pascal", help="PASCAL3D+ subset: car_pascal (default) or "
+                                                          "car_imagenet")
+    p.add_argument("--reference-elevation", type=float, default=10.0, metavar="DEG",
+                   help="elevation of the reference view for photographs without one (EPFL; default 10)")
     p.add_argument("--elevations", type=_parse_elevations, default=[float(e) for e in range(-10, 51, 10)],
                    metavar="LIST", help="START:STOP[:STEP] or a comma list (default: -10:50:10)")
     p.add_argument("--backgrounds", default="skimage", metavar="DIR",

@@ -48,7 +48,8 @@ from detections VOC-style.
 
 Running the paper's protocol
 ----------------------------
-Absolute pose is gauged against one synthetic view of known azimuth (paper section 3.5);
+``orbitnet eval --epfl ROOT`` and ``orbitnet eval --pascal3d ROOT`` run it
+(:func:`orbitnet.evaluate.evaluate_dataset`). By hand: absolute pose is gauged against one synthetic view of known azimuth (paper section 3.5);
 relative pose compares frames of the same EPFL sequence::
 
     from orbitnet.datasets import EPFLCars

@@ -316,6 +316,8 @@ class MeshEvaluation:
         for m, name in enumerate(self.protocol["meshes"]):
             out[name] = {}
             for task, data in (("relative", self.relative), ("absolute", self.absolute)):
+                if "mesh" not in data:
+                    continue
                 sel = data["mesh"] == m
                 if np.any(sel):
                     out[name][task] = pose_report(data[estimate][sel], data["true"][sel])
@@ -496,3 +498,127 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
     }
     reports = {"relative": rel.pop("reports"), "absolute": ab.pop("reports")}
     return MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=plot_views)
+
+
+# --------------------------------------------------------------------------------------------
+# The protocol on photographs with known azimuths (EPFL Multi-View Car, PASCAL3D+)
+# --------------------------------------------------------------------------------------------
+
+def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_azimuth: float,
+                      elevations: np.ndarray, up: str, forward: str):
+    """Orbits (E, K, 2) of the synthetic reference rendered on black at each elevation."""
+    from . import meshes as builtin
+    from .data import composite_batch
+
+    ref_mesh = builtin.procedural_car(REFERENCE_CAR_SEED) if reference is None else reference
+    ref = renderer.load(ref_mesh, up=up, forward=forward) if isinstance(ref_mesh, (str, os.PathLike)) \
+        else renderer.add(ref_mesh)
+    try:
+        views = renderer.render_orbits([ref], azimuths=[0.0], elevations=elevations,
+                                       start_azimuths=[float(reference_azimuth)])
+    finally:
+        renderer.unload(ref)
+    return estimator.orbits(composite_batch(views[0, :, 0], 0.0)), getattr(ref_mesh, "name", str(ref_mesh))
+
+
+def evaluate_dataset(estimator: PoseEstimator, dataset, renderer=None, *, reference=None,
+                     reference_azimuth: float = 0.0, reference_elevation: float = 10.0,
+                     pairs: Optional[int] = None, seed: int = 0, crop: bool = True,
+                     up: str = "auto", forward: str = "auto") -> MeshEvaluation:
+    """The paper's protocol on a photograph data set with known azimuths.
+
+    Relative pose over pairs of frames of the same group (an EPFL sequence: the paper's
+    accuracy-36 on EPFL), and absolute pose of every image gauged against a synthetic reference
+    view of known azimuth (paper section 3.5; PASCAL3D+'s 24-bin viewpoint accuracy is the
+    ``accuracy_24`` of the absolute reports, with ground-truth boxes).
+
+    Parameters
+    ----------
+    estimator : PoseEstimator
+    dataset : :class:`orbitnet.datasets.EPFLCars`, :class:`orbitnet.datasets.Pascal3DCars` or alike
+        Anything with ``samples``, ``azimuths`` (N,) and ``load(size, crop)``; ``groups`` (N,)
+        enables relative pose; samples with an ``elevation`` pick the reference rendered at the
+        nearest of the paper's elevations (-10..50), the others use ``reference_elevation``.
+    renderer : orbitnet.render.Renderer, optional
+        Renders the reference (default: a new one of the model's size).
+    reference, reference_azimuth : Mesh or path, float
+        The synthetic reference object (default: the procedural reference car) and its azimuth.
+    reference_elevation : float
+        Elevation of the reference for samples of unknown elevation (EPFL), degrees.
+    pairs : int, optional
+        At most this many pairs per group, drawn at random (default all).
+    seed : int
+        Pair draws.
+    crop : bool
+        Crop each image to its box (when the data set has one) before resizing.
+
+    Returns
+    -------
+    MeshEvaluation
+        ``protocol["meshes"]`` names the groups (EPFL sequences) or is a single entry; per-sample
+        arrays carry ``mesh`` (the group's index) and, for absolute pose, ``elevation``.
+    """
+    from .render import Renderer
+
+    if not isinstance(estimator, PoseEstimator):
+        raise ValueError(f"estimator must be a PoseEstimator, got {type(estimator).__name__}")
+    if pairs is not None and (isinstance(pairs, bool) or not isinstance(pairs, (int, np.integer)) or pairs < 1):
+        raise ValueError(f"pairs must be a positive integer or None, got {pairs!r}")
+    if not -90.0 <= float(reference_elevation) <= 90.0:
+        raise ValueError(f"reference_elevation must be within [-90, 90] degrees, got {reference_elevation}")
+    samples = list(getattr(dataset, "samples", []))
+    if not samples:
+        raise ValueError(f"{type(dataset).__name__}: no samples to evaluate")
+    size = estimator.image_size
+    renderer = renderer if renderer is not None else Renderer(size=size)
+    if renderer.size != size:
+        raise ValueError(f"the renderer draws {renderer.size}x{renderer.size} views, the model needs "
+                         f"{size}x{size}")
+    az = np.asarray(dataset.azimuths, np.float64)
+    groups = getattr(dataset, "groups", None)
+    known = np.array([getattr(s, "elevation", None) is not None for s in samples])
+    elev = np.array([float(getattr(s, "elevation", None) or 0.0) if k else float(reference_elevation)
+                     for s, k in zip(samples, known)])
+    ref_elev = np.array(sorted({float(e) for e in range(-10, 51, 10)} | {float(reference_elevation)}))
+    view_ref = np.abs(elev[:, None] - ref_elev[None]).argmin(1)
+    ref_orbits, ref_name = _reference_orbits(estimator, renderer, reference, reference_azimuth, ref_elev,
+                                             up, forward)
+    x = dataset.load(size, crop)
+    X = estimator.orbits(x)
+    rng = np.random.default_rng(seed)
+    result = evaluate_orbits(X, az, groups, reference_orbits=ref_orbits,
+                             reference_azimuths=np.full(ref_elev.size, float(reference_azimuth)),
+                             view_reference=view_ref, pairs=pairs, rng=rng)
+    if groups is not None:
+        g = np.asarray(groups)
+        names_of = list(dict.fromkeys(g.tolist()))
+        group_index = np.array([names_of.index(v) for v in g.tolist()])
+        names = [f"sequence {v}" for v in names_of]
+    else:
+        group_index, names = np.zeros(az.size, np.int64), [type(dataset).__name__]
+    rel = result.get("relative", {})
+    ab = result["absolute"]
+    reports = {}
+    if rel:
+        reports["relative"] = rel.pop("reports")
+        rel.update(mesh=group_index[rel["index"][:, 0]])
+    reports["absolute"] = ab.pop("reports")
+    ab.update(mesh=group_index, elevation=elev)
+    first = np.flatnonzero(group_index == 0)[:36]
+    views = {"images": (x[first].permute(0, 2, 3, 1).numpy() * 255.0 + 0.5).astype(np.uint8),
+             "f_pose": X[first, 0].numpy(), "azimuths": az[first], "mesh": names[0],
+             "elevation": float(elev[first[0]])}
+    info = renderer.info()
+    protocol = {
+        "dataset": type(dataset).__name__, "root": str(getattr(dataset, "root", "")),
+        "meshes": names, "images": int(az.size),
+        "relative_pairs": int(rel["true"].size) if rel else 0, "absolute_views": int(az.size),
+        "pairs_per_group": pairs, "crop": bool(crop),
+        "reference": {"mesh": ref_name, "azimuth": float(reference_azimuth), "background": "black",
+                      "elevation": ("nearest of " + ", ".join(f"{e:g}" for e in ref_elev) + " to the sample's")
+                      if known.any() else float(reference_elevation)},
+        "K": estimator.K, "image_size": size, "seed": int(seed),
+        "sign": "relative = theta_j - theta_i, counter-clockwise seen from above, (-180, 180]",
+        "renderer": {k: info.get(k) for k in ("backend", "device", "gl_renderer")},
+    }
+    return MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=views)

@@ -120,3 +120,36 @@ def test_demo_without_a_model_says_how_to_get_one(tmp_path, monkeypatch, capsys)
     assert main(["demo", "-o", str(tmp_path / "demo"), "--cars", "1"]) == 0
     assert "orbitnet train" in capsys.readouterr().out
     assert not (tmp_path / "demo" / "pose_orbit.png").exists()
+
+
+def test_cli_eval_on_epfl_and_pascal3d(tmp_path, capsys):
+    from test_evaluate import write_epfl, write_pascal
+
+    model = tiny_model()
+    ckpt = tmp_path / "m.pt"
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    write_epfl(tmp_path / "epfl", frames=4, n=3)
+    report = tmp_path / "epfl.json"
+    rc = main(["eval", "--epfl", str(tmp_path / "epfl"), "--split", "1,3", "--checkpoint", str(ckpt),
+               "--json", str(report), "--plots", str(tmp_path / "plots")])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "12 pairs of frames of the same EPFL sequence" in out and "relative/fourier" in out
+    assert "\nsequence 1 " in out and "\nsequence 3 " in out and "\nsequence 2 " not in out
+    doc = json.loads(report.read_text())
+    assert doc["protocol"]["dataset"] == "EPFLCars" and doc["reports"]["absolute"]["bin"]["n"] == 8
+    assert png_size(tmp_path / "plots" / "errors_relative.png")[0] > 100
+
+    write_pascal(tmp_path / "pascal")
+    assert main(["eval", "--pascal3d", str(tmp_path / "pascal"), "--checkpoint", str(ckpt),
+                 "--plots", str(tmp_path / "pplots")]) == 0
+    out = capsys.readouterr().out
+    assert "absolute pose: 3 views" in out and "relative/" not in out
+    assert not (tmp_path / "pplots" / "errors_relative.png").exists()
+    assert (tmp_path / "pplots" / "errors_absolute.png").exists()
+
+    # Bad input: a clear error and exit status 2, never a traceback.
+    assert main(["eval", "--epfl", str(tmp_path / "epfl"), "--split", "x", "--checkpoint", str(ckpt)]) == 2
+    assert "--split must be train, test, all or a comma list" in capsys.readouterr().err
+    assert main(["eval", "--epfl", str(tmp_path), "--checkpoint", str(ckpt)]) == 2
+    assert "no tripod-seq.txt" in capsys.readouterr().err

@@ -215,7 +215,7 @@ def write_epfl(root, frames=4, per360=8, frontal=(2,), sense=(1,), n=2, with_bbo
             (folder / f"bbox_{s:02d}.txt").write_text("".join(f"{2} {1} {8} {6}\n" for _ in range(frames)))
         if images:
             for f in range(1, frames + 1):
-                img = np.full((12, 16, 3), 40 * s, np.uint8)
+                img = np.full((12, 16, 3), (40 * s) % 256, np.uint8)
                 imsave(folder / f"tripod_seq_{s:02d}_{f:03d}.jpg", img, check_contrast=False)
     return folder
 
@@ -382,3 +382,56 @@ def test_plots_write_pngs(tmp_path, renderer32):
         plots.plot_orbit(tmp_path / "x.png", f, imgs[:3])
     with pytest.raises(ValueError, match="equal length"):
         plots.plot_polar_confusion(tmp_path / "x.png", [0, 1], [0])
+
+
+# ---- the protocol on photographs ------------------------------------------------------------------
+
+
+def test_evaluate_dataset_on_epfl_sequences(tmp_path, renderer32):
+    from orbitnet.evaluate import evaluate_dataset
+
+    write_epfl(tmp_path, frames=5, per360=8, n=12)
+    test = EPFLCars(tmp_path, split=[11, 12])
+    est = tiny_estimator()
+    res = evaluate_dataset(est, test, renderer32, reference_elevation=20.0)
+    p = res.protocol
+    assert p["meshes"] == ["sequence 11", "sequence 12"] and p["images"] == 10
+    assert p["relative_pairs"] == 2 * 10 and p["reference"]["elevation"] == 20.0
+    assert res.reports["relative"]["fourier"]["n"] == 20 and res.reports["absolute"]["fourier"]["n"] == 10
+    # The estimates are the model's own on the same crops: relative within a sequence...
+    i, j = res.relative["index"][3]
+    x = test.load(32)
+    assert res.relative["fourier"][3] == pytest.approx(est.difference(x[i], x[j]), abs=1e-3)
+    assert res.relative["true"][3] == pytest.approx(wrap_degrees(test.azimuths[j] - test.azimuths[i]))
+    # ...and absolute against the reference car rendered at the reference elevation.
+    from orbitnet.data import composite_batch
+    from orbitnet.evaluate import REFERENCE_CAR_SEED
+    from orbitnet.meshes import procedural_car
+
+    ref = renderer32.add(procedural_car(REFERENCE_CAR_SEED))
+    view = composite_batch(renderer32.render_orbits([ref], azimuths=[0.0], elevations=[20.0])[0, 0], 0.0)
+    renderer32.unload(ref)
+    assert res.absolute["fourier"][7] == pytest.approx(est.absolute(x[7], reference=(view[0], 0.0)), abs=1e-3)
+    per = res.per_mesh()
+    assert [per[f"sequence {s}"]["relative"]["n"] for s in (11, 12)] == [10, 10]
+    assert res.views["images"].shape == (5, 32, 32, 3)
+    json.dumps(res.to_json())  # plain values only
+
+
+def test_evaluate_dataset_on_pascal3d_uses_each_objects_elevation(tmp_path, renderer32):
+    from orbitnet.evaluate import evaluate_dataset
+
+    write_pascal(tmp_path)
+    ds = Pascal3DCars(tmp_path)
+    res = evaluate_dataset(tiny_estimator(), ds, renderer32)
+    assert set(res.reports) == {"absolute"} and res.relative == {}
+    assert res.reports["absolute"]["bin"]["n"] == 3 and res.protocol["relative_pairs"] == 0
+    assert res.absolute["elevation"].tolist() == [10.0, 15.0, 5.0]
+    assert res.protocol["reference"]["elevation"].startswith("nearest of -10, 0, 10")
+    assert "absolute/fourier" in res.table() and "relative" not in res.table()
+    with pytest.raises(ValueError, match="reference_elevation must be within"):
+        evaluate_dataset(tiny_estimator(), ds, renderer32, reference_elevation=95)
+    from types import SimpleNamespace
+
+    with pytest.raises(ValueError, match="SimpleNamespace: no samples to evaluate"):
+        evaluate_dataset(tiny_estimator(), SimpleNamespace(samples=[], azimuths=np.zeros(0)), renderer32)
