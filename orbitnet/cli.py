@@ -398,7 +398,8 @@ def _add_train_parser(sub) -> None:
                         "fixes the orbit's phase and speeds pose learning (default: 0, off)")
     g.add_argument("--batch-size", type=_positive_int, metavar="B",
                    help=f"pairs per step and process (default: {d['batch_size']})")
-    g.add_argument("--lr", type=float, help=f"initial learning rate (default: {d['lr']:g})")
+    g.add_argument("--lr", type=float, help=f"initial learning rate (default: {d['lr']:g}); with --resume, the "
+                   "schedule continues from this rate")
     g.add_argument("--stage", type=int, choices=[1, 2],
                    help="training stage at step 0 (default: 1, or 2 with --real)")
     g.add_argument("--stage2-start", type=_non_negative_int, metavar="STEP",

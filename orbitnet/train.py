@@ -85,7 +85,7 @@ METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "an
                   "real_radius", "real_pair", "samples_per_s", "data_wait", "elapsed_s")
 #: Fields of a :class:`TrainConfig` that ``--resume`` may change; the others are the run's.
 RESUME_OVERRIDABLE = frozenset({
-    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers", "shape_jitter",
+    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers", "shape_jitter", "lr",
     "log_every", "sample_every", "checkpoint_every", "keep_checkpoints", "device", "progress",
     "tensorboard", "plots"})
 
@@ -112,6 +112,8 @@ class TrainConfig:
         configuration.
     lr, lr_decay, lr_decay_every : float, float, int
         RMSProp learning rate, multiplied by ``lr_decay`` every ``lr_decay_every`` iterations.
+        ``lr`` may change on ``--resume``: the schedule then continues from the new rate (times
+        the decay reached so far), e.g. for a last phase at a lower rate.
     rmsprop_alpha, rmsprop_eps : float
         RMSProp's smoothing constant and epsilon (torch's defaults).
     stage : {1, 2}
@@ -864,7 +866,22 @@ class Trainer:
         model_config = OrbitNetConfig.from_dict(state["model_config"])
         trainer = cls(config, model_config, data=data, real_data=real_data)
         trainer.load_state(state)
+        if config.lr != saved.get("lr", config.lr):
+            trainer._rebase_lr(config.lr)
         return trainer
+
+    def _rebase_lr(self, lr: float) -> None:
+        """Continue the schedule from a new initial rate: the rate now is ``lr`` times the decay
+        the run has reached (a lower rate for a last phase of a run, for example)."""
+        factor = self.config.lr_decay ** (self.scheduler.last_epoch // self.config.lr_decay_every)
+        self.scheduler.base_lrs = [lr for _ in self.optimizer.param_groups]
+        for group in self.optimizer.param_groups:
+            group["initial_lr"] = lr
+            group["lr"] = lr * factor
+        self.scheduler._last_lr = [group["lr"] for group in self.optimizer.param_groups]
+        if self.dist.is_main:
+            print(f"orbitnet: learning rate rebased to {lr:g} (now {lr * factor:g} after the "
+                  "schedule's decay so far)", file=sys.stderr)
 
     def load_state(self, state: Dict[str, Any]) -> None:
         """Restore model, optimiser, schedule, step, history and RNG / data states."""

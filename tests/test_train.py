@@ -237,6 +237,17 @@ def test_resume_with_workers_continues_the_live_stream_exactly(tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a), "resumed parameters differ"
 
 
+def test_resume_with_a_new_learning_rate_rebases_the_schedule(tmp_path):
+    make_trainer(tmp_path, steps=4, lr=1e-3, lr_decay=0.5, lr_decay_every=3).fit()
+    t = Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), steps=8, lr=2e-4)
+    # Step 4 of a run that halves every 3 steps: the new rate times one halving so far.
+    assert [g["lr"] for g in t.optimizer.param_groups] == [pytest.approx(1e-4)]
+    t.fit()
+    rates = {int(r["step"]): r["lr"] for r in t.history}
+    assert rates[5] == pytest.approx(1e-4) and rates[6] == pytest.approx(5e-5)  # halved at step 6
+    assert load_checkpoint(tmp_path)["train_config"]["lr"] == 2e-4
+
+
 def test_resume_refuses_to_change_the_run(tmp_path):
     make_trainer(tmp_path, steps=2).fit()
     with pytest.raises(ValueError, match="batch_size is 4 in the run being resumed"):
