@@ -353,6 +353,39 @@ def _mesh_sources(meshes) -> list:
     return [Path(m) if isinstance(m, (str, os.PathLike)) else m for m in items]
 
 
+def iter_test_views(renderer, sources, elevations, views: int, backgrounds, rng: np.random.Generator, *,
+                    continuous: bool = True, lighting=None, up: str = "auto", forward: str = "auto"):
+    """The test views of :func:`evaluate_meshes`, one mesh at a time.
+
+    Yields ``(name, x, offsets)``: ``x`` float (E * V, 3, S, S) in [0, 1], elevation-major, each
+    view composited onto its own crop of ``backgrounds`` (or black), and the V azimuths
+    ``offsets`` (degrees) shared by the elevations. Meshes that fail to load are skipped with a
+    warning. The draws from ``rng`` are the protocol's: azimuths, then crops, mesh by mesh.
+    """
+    from .data import composite_batch
+    from .render import RenderError
+
+    elev = np.asarray(elevations, dtype=np.float64)
+    E, V, size = elev.size, int(views), renderer.size
+    for src in sources:
+        name = str(src) if isinstance(src, Path) else getattr(src, "name", "mesh")
+        try:
+            ref_m = renderer.load(src, up=up, forward=forward) if isinstance(src, Path) else renderer.add(src)
+        except RenderError as e:
+            warnings.warn(f"skipping mesh {name}: {e}", RuntimeWarning, stacklevel=2)
+            continue
+        if continuous:
+            offsets = np.sort(rng.uniform(0.0, 360.0, size=V))
+        else:
+            offsets = (np.arange(V) * (360.0 / V) + rng.uniform(0.0, 360.0)) % 360.0
+        imgs = renderer.render_orbits([ref_m], azimuths=offsets, elevations=elev,
+                                      lighting=lighting)[0]  # (E, V, H, W, 4)
+        renderer.unload(ref_m)
+        flat = imgs.reshape(E * V, size, size, 4)
+        bg = backgrounds.crops(E * V, size, rng) if backgrounds is not None else 0.0
+        yield name, composite_batch(flat, bg), offsets
+
+
 def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float] = (-10, 0, 10, 20, 30, 40, 50),
                     backgrounds=None, renderer=None, *, views: int = 36, continuous: bool = True,
                     pairs: Optional[int] = None, reference=None, reference_azimuth: float = 0.0,
@@ -439,23 +472,8 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
 
     orbits, azimuths, groups, mesh_of, elev_of, names = [], [], [], [], [], []
     plot_views: Dict[str, Any] = {}
-    for src in sources:
-        name = str(src) if isinstance(src, Path) else getattr(src, "name", "mesh")
-        try:
-            ref_m = renderer.load(src, up=up, forward=forward) if isinstance(src, Path) else renderer.add(src)
-        except RenderError as e:
-            warnings.warn(f"skipping mesh {name}: {e}", RuntimeWarning, stacklevel=2)
-            continue
-        if continuous:
-            offsets = np.sort(rng.uniform(0.0, 360.0, size=V))
-        else:
-            offsets = (np.arange(V) * (360.0 / V) + rng.uniform(0.0, 360.0)) % 360.0
-        imgs = renderer.render_orbits([ref_m], azimuths=offsets, elevations=elev,
-                                      lighting=lighting)[0]  # (E, V, H, W, 4)
-        renderer.unload(ref_m)
-        flat = imgs.reshape(E * V, size, size, 4)
-        bg = backgrounds.crops(E * V, size, rng) if backgrounds is not None else 0.0
-        x = composite_batch(flat, bg)  # (E*V, 3, H, W) in [0, 1]
+    for name, x, offsets in iter_test_views(renderer, sources, elev, V, backgrounds, rng, continuous=continuous,
+                                            lighting=lighting, up=up, forward=forward):
         X = estimator.orbits(x)  # (E*V, K, 2)
         m = len(names)
         names.append(name)
