@@ -302,7 +302,8 @@ def _cmd_train(args) -> int:
 _TRAIN_FIELDS = {"steps", "batch_size", "preset", "lr", "stage", "stage2_start", "meshes",
                  "dataset", "backgrounds", "real", "elevations", "workers", "seed", "log_every",
                  "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device", "pair_loss",
-                 "anchor_weight", "procedural", "mesh_share", "shape_jitter"}
+                 "anchor_weight", "procedural", "mesh_share", "shape_jitter", "val_meshes", "val_every",
+                 "val_views"}
 
 
 def _positive_int(text: str) -> int:
@@ -329,7 +330,7 @@ def _non_negative_int(text: str) -> int:
 #: here so that building the parser does not import torch (a test keeps them equal).
 TRAIN_HELP_DEFAULTS = {"steps": 15000, "batch_size": 16, "lr": 1e-4, "workers": 2, "seed": 0,
                        "log_every": 50, "sample_every": 1000, "checkpoint_every": 1000,
-                       "keep_checkpoints": 3, "out": "runs/orbitnet"}
+                       "keep_checkpoints": 3, "out": "runs/orbitnet", "val_every": 1000, "val_views": 12}
 
 
 def _add_train_parser(sub) -> None:
@@ -408,6 +409,14 @@ def _add_train_parser(sub) -> None:
                    help=f"random seed (default: {d['seed']})")
     g.add_argument("--device", metavar="DEV",
                    help="auto, cpu, cuda or cuda:N (default: auto = CUDA when present)")
+    g = p.add_argument_group("validation")
+    g.add_argument("--val-meshes", dest="val_meshes", metavar="DIR",
+                   help="held-out meshes: measure relative pose on them every --val-every steps and at "
+                        "the end (validation.csv, TensorBoard, plots/validation.png)")
+    g.add_argument("--val-every", dest="val_every", type=_positive_int, metavar="N",
+                   help=f"steps between validations (default: {d['val_every']})")
+    g.add_argument("--val-views", dest="val_views", type=_positive_int, metavar="V",
+                   help=f"validation views per mesh and elevation (default: {d['val_views']})")
     g = p.add_argument_group("run folder")
     g.add_argument("--out", metavar="RUN_DIR",
                    help=f"folder for checkpoints, logs and plots (default: {d['out']})")

@@ -83,9 +83,12 @@ MODEL_FORMAT = "orbitnet-model/1"
 #: Metric columns of ``metrics.csv``, in order.
 METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "anchor", "real_total",
                   "real_radius", "real_pair", "samples_per_s", "data_wait", "elapsed_s")
+#: Columns of ``validation.csv`` (relative pose on the validation meshes, Fourier estimate).
+VALIDATION_COLUMNS = ("step", "pairs", "accuracy_36", "within_5", "within_30", "median_error", "opposite")
 #: Fields of a :class:`TrainConfig` that ``--resume`` may change; the others are the run's.
 RESUME_OVERRIDABLE = frozenset({
     "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers", "shape_jitter", "lr",
+    "val_meshes", "val_every", "val_views",
     "log_every", "sample_every", "checkpoint_every", "keep_checkpoints", "device", "progress",
     "tensorboard", "plots"})
 
@@ -167,6 +170,14 @@ class TrainConfig:
         object's length, width and height drawn from [1 - shape_jitter, 1] and divided by
         the largest (see
         :class:`orbitnet.data.LiveOrbitData`); 0 turns it off. May change on ``--resume``.
+    val_meshes : str or None
+        Folder of held-out meshes for validation during training: every ``val_every`` steps
+        and at the end, relative pose over pairs of ``val_views`` test views per mesh and
+        elevation (the protocol of :func:`orbitnet.evaluate.evaluate_meshes`, the same views
+        each time) is measured and written to ``validation.csv``, TensorBoard and
+        ``plots/validation.png``. The views are rendered once, in a separate process.
+    val_every, val_views : int
+        See ``val_meshes``.
     """
 
     steps: int = 15000
@@ -200,10 +211,13 @@ class TrainConfig:
     procedural: Optional[int] = None
     mesh_share: float = 0.5
     shape_jitter: float = 0.0
+    val_meshes: Optional[str] = None
+    val_every: int = 1000
+    val_views: int = 12
 
     def __post_init__(self) -> None:
         self.elevations = tuple(float(e) for e in self.elevations)
-        for name in ("meshes", "dataset", "backgrounds", "real", "out"):
+        for name in ("meshes", "dataset", "backgrounds", "real", "out", "val_meshes"):
             value = getattr(self, name)
             if isinstance(value, os.PathLike):
                 setattr(self, name, os.fspath(value))
@@ -224,6 +238,8 @@ class TrainConfig:
         for name in ("log_every", "sample_every", "checkpoint_every"):
             integer(name, 0)
         integer("keep_checkpoints", 0)
+        integer("val_every", 1)
+        integer("val_views", 2)
         if isinstance(self.anchor_weight, bool) or not isinstance(self.anchor_weight, (int, float)) \
                 or not 0.0 <= self.anchor_weight < math.inf:
             raise ValueError(f"anchor_weight must be a non-negative number, got {self.anchor_weight!r}")
@@ -267,7 +283,7 @@ class TrainConfig:
         if not self.elevations or any(not -90.0 <= e <= 90.0 for e in self.elevations):
             raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, "
                              f"got {list(self.elevations)}")
-        for name in ("meshes", "dataset", "backgrounds", "real"):
+        for name in ("meshes", "dataset", "backgrounds", "real", "val_meshes"):
             v = getattr(self, name)
             if v is not None and not Path(v).is_dir():
                 raise ValueError(f"{name} must be an existing folder, got {v!r}")
@@ -820,6 +836,9 @@ class Trainer:
                                                          gamma=config.lr_decay)
         self.step = 0
         self.history: List[Dict[str, float]] = []
+        self.val_history: List[Dict[str, float]] = []  # one row per validation
+        self._val_set: Optional[Dict[str, Any]] = None
+        self._val_job = None  # (pool, AsyncResult) rendering the validation views
         self.elapsed = 0.0  # training seconds over all sessions of the run
         # Batches taken from each source so far (a source with skip_to() resumes from them).
         self.batches_read = {"data": 0, "real_data": 0}
@@ -890,6 +909,7 @@ class Trainer:
         self.scheduler.load_state_dict(state["scheduler"])
         self.step = int(state["step"])
         self.history = list(state.get("history", []))
+        self.val_history = list(state.get("val_history", []))
         self.elapsed = float(state.get("elapsed_s", 0.0))
         self.batches_read = {"data": 0, "real_data": 0, **state.get("batches_read", {})}
         ranks = state.get("ranks", [])
@@ -936,6 +956,7 @@ class Trainer:
             "train_config": self.config.to_dict(),
             "ranks": ranks,
             "history": list(self.history),
+            "val_history": list(self.val_history),
             "batches_read": dict(self.batches_read),
             "elapsed_s": self.elapsed,
             "world_size": self.dist.world_size,
@@ -980,6 +1001,7 @@ class Trainer:
             self._pending_rng = None
         stopped_by: Optional[str] = None
         checkpoint: Optional[Path] = None
+        self._start_validation_set()
         bar = self._progress_bar()
         meter = _Meter()
         last_batch = last_out = None
@@ -1019,6 +1041,8 @@ class Trainer:
                             self._log(meter, stage)
                         if cfg.sample_every and self.step % cfg.sample_every == 0 and not done:
                             self._plots(last_batch, last_out)
+                        if cfg.val_meshes and (self.step % cfg.val_every == 0 or done):
+                            self._validate(bar)
                         if cfg.checkpoint_every and self.step % cfg.checkpoint_every == 0 \
                                 and not done:
                             checkpoint = self.save_checkpoint(periodic=True)
@@ -1043,6 +1067,7 @@ class Trainer:
             if self._tb is not None:
                 self._tb.close()
                 self._tb = None
+            self._stop_validation_job()
             del batches, real_batches  # shuts DataLoader workers down
 
     def _train_step(self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
@@ -1074,6 +1099,75 @@ class Trainer:
         dist.all_reduce(flag, op=dist.ReduceOp.MAX)
         return bool(flag.item() > 0)
 
+    # ---- validation -----------------------------------------------------------------------
+
+    def _start_validation_set(self) -> None:
+        """Render the validation views in a spawned process (no GL library in this one: the
+        DataLoader workers fork from it), in the background while training starts."""
+        cfg = self.config
+        if not (cfg.val_meshes and self.dist.is_main) or self._val_set is not None or self._val_job:
+            return
+        import multiprocessing
+
+        pool = multiprocessing.get_context("spawn").Pool(1)
+        job = pool.apply_async(render_validation_set,
+                               (cfg.val_meshes, self.model.config.image_size, cfg.elevations,
+                                cfg.val_views, cfg.backgrounds, cfg.seed))
+        pool.close()
+        self._val_job = (pool, job)
+
+    def _stop_validation_job(self) -> None:
+        if self._val_job is not None:
+            self._val_job[0].terminate()
+            self._val_job[0].join()
+            self._val_job = None
+
+    def _validate(self, bar=None) -> Optional[Dict[str, float]]:
+        """Relative pose on the validation views with the current weights (rank 0)."""
+        if not self.dist.is_main:
+            return None
+        say = bar.write if bar is not None else functools.partial(print, file=sys.stderr)
+        if self._val_set is None:
+            if self._val_job is None:
+                return None
+            try:
+                self._val_set = self._val_job[1].get(timeout=1800)
+            except Exception as e:  # validation must never cost the run
+                say(f"orbitnet: warning: validation is off for this session: rendering "
+                    f"{self.config.val_meshes} failed: {e}")
+                return None
+            finally:
+                self._stop_validation_job()
+        from .evaluate import evaluate_orbits
+        from .pose import PoseEstimator
+
+        v = self._val_set
+        was_training = self.model.training
+        try:
+            est = PoseEstimator(self.model, device=self.device)
+            X = est.orbits(torch.from_numpy(v["images"]).float().div_(255.0))
+        finally:
+            self.model.train(was_training)
+        r = evaluate_orbits(X, v["azimuths"], v["groups"])["relative"]["reports"]["fourier"]
+        row = {"step": self.step, "pairs": r["n"], **{k: r[k] for k in VALIDATION_COLUMNS[2:]}}
+        self.val_history.append(row)
+        with open(self.run_dir / "validation.csv", "a", newline="") as f:
+            csv.DictWriter(f, VALIDATION_COLUMNS).writerow(_csv_row(row, VALIDATION_COLUMNS))
+        if self._tb is not None:
+            for k in VALIDATION_COLUMNS[2:]:
+                self._tb.add_scalar(f"validation/{k}", row[k], self.step)
+            self._tb.flush()
+        if self.config.plots:
+            try:
+                plot_validation(self.val_history, self.run_dir / "plots" / "validation.png",
+                                title=f"validation: {len(v['names'])} meshes of {self.config.val_meshes}")
+            except Exception as e:  # a plot must never cost the run
+                say(f"orbitnet: warning: could not write the validation plot: {e!r}")
+        say(f"orbitnet: step {self.step} validation ({r['n']} pairs): acc-36 "
+            f"{100 * r['accuracy_36']:.1f}%, within 30 degrees {100 * r['within_30']:.1f}%, median "
+            f"{r['median_error']:.1f} degrees, opposite {100 * r['opposite']:.1f}%")
+        return row
+
     # ---- logs, plots ----------------------------------------------------------------------
 
     def _prepare_run_dir(self) -> None:
@@ -1090,6 +1184,12 @@ class Trainer:
             w.writeheader()
             for row in self.history:
                 w.writerow(_csv_row(row))
+        if self.config.val_meshes or self.val_history:
+            with open(self.run_dir / "validation.csv", "w", newline="") as f:
+                w = csv.DictWriter(f, VALIDATION_COLUMNS)
+                w.writeheader()
+                for row in self.val_history:
+                    w.writerow(_csv_row(row, VALIDATION_COLUMNS))
         if self.config.tensorboard:
             self._tb = _summary_writer(self.run_dir / "tb",
                                        purge_step=self.step if self._resumed else None)
@@ -1146,13 +1246,13 @@ class Trainer:
             print(f"orbitnet: warning: could not write the plots: {e!r}", file=sys.stderr)
 
 
-def _csv_row(row: Dict[str, float]) -> Dict[str, str]:
+def _csv_row(row: Dict[str, float], columns: Tuple[str, ...] = METRIC_COLUMNS) -> Dict[str, str]:
     out = {}
-    for k in METRIC_COLUMNS:
+    for k in columns:
         v = row.get(k, float("nan"))
         if isinstance(v, float) and math.isnan(v):
             out[k] = ""
-        elif k in ("step", "stage"):
+        elif k in ("step", "stage", "pairs"):
             out[k] = str(int(v))
         else:
             out[k] = f"{v:.6g}"
@@ -1214,6 +1314,68 @@ def plot_losses(history: List[Dict[str, float]], path: Union[str, os.PathLike],
     fig.tight_layout()
     path = Path(path)
     return _atomic_png(path, lambda p: fig.savefig(p))
+
+
+def render_validation_set(meshes: str, size: int, elevations: Tuple[float, ...], views: int,
+                          backgrounds: Optional[str], seed: int) -> Dict[str, Any]:
+    """The validation views of a run: test views of every mesh under ``meshes``
+    (:func:`orbitnet.evaluate.iter_test_views`), composited on photographs, as uint8.
+
+    Returns ``images`` (N, 3, S, S) uint8, ``azimuths`` (N,), ``groups`` (N,) (mesh and
+    elevation) and the mesh ``names``. Runs in a process of its own (see
+    :meth:`Trainer._start_validation_set`).
+    """
+    from .data import BackgroundPool, find_meshes
+    from .evaluate import iter_test_views
+    from .render import RenderError, Renderer
+
+    renderer = Renderer(size=size)
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 4242]))
+    E = len(elevations)
+    images, azimuths, groups, names = [], [], [], []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a mesh that fails is left out; the count is reported
+        for name, x, offsets in iter_test_views(renderer, find_meshes(meshes), elevations, views,
+                                                BackgroundPool(backgrounds), rng):
+            m = len(names)
+            images.append(x.mul(255.0).add_(0.5).clamp_(0, 255).to(torch.uint8).numpy())
+            azimuths.append(np.tile(offsets, E))
+            groups.append(m * E + np.repeat(np.arange(E), views))
+            names.append(name)
+    if not names:
+        raise RenderError(f"no mesh under {meshes} could be rendered")
+    return {"images": np.concatenate(images), "azimuths": np.concatenate(azimuths),
+            "groups": np.concatenate(groups), "names": names}
+
+
+def plot_validation(history: List[Dict[str, float]], path: Union[str, os.PathLike],
+                    title: str = "validation") -> Optional[Path]:
+    """Validation accuracy and median error against the step, as a PNG."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not history:
+        return None
+    steps = np.array([r["step"] for r in history], dtype=np.float64)
+    fig = Figure(figsize=(9, 4), dpi=100)
+    FigureCanvasAgg(fig)
+    ax, ax_err = fig.subplots(1, 2)
+    for key, style, label in (("accuracy_36", "C0o-", "acc-36"), ("within_30", "C2o-", "within 30°"),
+                              ("opposite", "C3o-", "opposite (>165°)")):
+        ax.plot(steps, [100.0 * r[key] for r in history], style, label=label, markersize=3)
+    ax.set_xlabel("step")
+    ax.set_ylabel("% of pairs")
+    ax.set_ylim(0, 100)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax_err.plot(steps, [r["median_error"] for r in history], "ko-", markersize=3)
+    ax_err.set_xlabel("step")
+    ax_err.set_ylabel("median error (degrees)")
+    ax_err.set_ylim(bottom=0)
+    ax_err.grid(True, alpha=0.3)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _atomic_png(Path(path), lambda p: fig.savefig(p))
 
 
 def _to_uint8(img: Tensor) -> np.ndarray:

@@ -4,6 +4,7 @@ Everything trains a tiny network on real renders of procedural cars (``_tiny_dat
 """
 from __future__ import annotations
 
+import csv
 import itertools
 import math
 import os
@@ -535,3 +536,58 @@ def test_export_keeps_the_model_and_drops_the_resume_state(tmp_path, capsys):
         export_model(tmp_path / "nowhere", tmp_path / "x.pt")
     assert cli.main(["export", os.fspath(tmp_path / "run"), "-o", os.fspath(tmp_path / "m2.pt")]) == 0
     assert "wrote" in capsys.readouterr().out and (tmp_path / "m2.pt").is_file()
+
+
+# ---- validation during training -----------------------------------------------------------------
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_validation_on_held_out_meshes_is_logged_and_survives_resume(tmp_path, capsys):
+    from orbitnet.meshes import procedural_car
+
+    val = tmp_path / "val"
+    val.mkdir()
+    for seed in (3, 8):
+        procedural_car(seed).save_ply(val / f"car{seed}.ply")
+    run = tmp_path / "run"
+    kw = dict(val_meshes=os.fspath(val), val_every=2, val_views=3, elevations=(0, 20), plots=True)
+    t = make_trainer(run, steps=4, **kw)
+    assert t.fit().exit_code == 0
+    assert t.model.training  # validation puts the model back into training mode
+    rows = read_csv(run / "validation.csv")
+    assert [int(r["step"]) for r in rows] == [2, 4]
+    assert all(int(r["pairs"]) == 2 * 2 * 3 for r in rows)  # meshes x elevations x pairs of 3 views
+    for r in rows:
+        assert 0 <= float(r["accuracy_36"]) <= float(r["within_30"]) <= 1
+        assert 0 <= float(r["median_error"]) <= 180
+    assert (run / "plots" / "validation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "step 4 validation (12 pairs): acc-36" in capsys.readouterr().err
+    assert len(load_checkpoint(run)["val_history"]) == 2
+
+    resumed = Trainer.from_checkpoint(run, data=TinyOrbitData(batch_size=B), steps=6)
+    resumed.fit()
+    rows = read_csv(run / "validation.csv")
+    assert [int(r["step"]) for r in rows] == [2, 4, 6]
+    # The same views every time: validating twice at one step gives the same figures.
+    again = resumed._validate()
+    assert again["median_error"] == pytest.approx(resumed.val_history[-2]["median_error"], abs=1e-9)
+
+
+def test_validation_that_cannot_render_warns_and_training_goes_on(tmp_path, capsys):
+    val = tmp_path / "val"
+    val.mkdir()
+    (val / "broken.ply").write_bytes(b"ply\nformat nonsense\n")
+    t = make_trainer(tmp_path / "run", steps=2, val_meshes=os.fspath(val), val_every=1, val_views=2)
+    result = t.fit()
+    assert (result.step, result.exit_code) == (2, 0)
+    err = capsys.readouterr().err
+    assert "validation is off for this session" in err and "could be rendered" in err
+    assert t.val_history == []
+    with pytest.raises(ValueError, match="val_meshes must be an existing folder"):
+        make_config(tmp_path, val_meshes=os.fspath(tmp_path / "none"))
+    with pytest.raises(ValueError, match="val_views must be an integer >= 2"):
+        make_config(tmp_path, val_views=1)
