@@ -41,7 +41,8 @@ import torch
 from .pose import METHODS, OrbitComparison, PoseEstimator, compare_orbits, wrap_degrees
 
 __all__ = ["angular_error", "bin_index", "bin_accuracy", "pose_report", "format_reports",
-           "evaluate_orbits", "evaluate_meshes", "MeshEvaluation", "REPORT_KEYS"]
+           "evaluate_orbits", "evaluate_meshes", "evaluate_dataset", "iter_test_views", "MeshEvaluation",
+           "REPORT_KEYS"]
 
 #: The keys of :func:`pose_report`, in table order.
 REPORT_KEYS = ("n", "accuracy_36", "within_5", "accuracy_24", "within_30", "median_error",
@@ -314,6 +315,8 @@ class MeshEvaluation:
             raise ValueError(f"estimate must be one of {list(METHODS)}, got {estimate!r}")
         out: Dict[str, Dict[str, Dict[str, float]]] = {}
         for m, name in enumerate(self.protocol["meshes"]):
+            if name in out:  # two meshes of one name (in-memory meshes): keep both
+                name = f"{name} #{m}"
             out[name] = {}
             for task, data in (("relative", self.relative), ("absolute", self.absolute)):
                 if "mesh" not in data:
@@ -325,13 +328,9 @@ class MeshEvaluation:
 
     def per_mesh_table(self, estimate: str = "fourier", task: str = "relative") -> str:
         """:meth:`per_mesh` of one task as a text table, one row per mesh (by file name)."""
-        rows = {}
-        for name, reports in self.per_mesh(estimate).items():
-            if task in reports:
-                label = Path(name).stem if Path(name).suffix else name
-                while label in rows:
-                    label += "'"
-                rows[label] = reports[task]
+        per = {name: r[task] for name, r in self.per_mesh(estimate).items() if task in r}
+        labels = _short_labels(list(per))
+        rows = {labels[name]: report for name, report in per.items()}
         if not rows:
             raise ValueError(f"no {task} reports per mesh")
         return format_reports(rows, label=f"{task} ({estimate}), mesh")
@@ -340,6 +339,22 @@ class MeshEvaluation:
         """Protocol, reports and per-mesh reports (Fourier estimate) as plain JSON-able values
         (no per-sample arrays)."""
         return {"protocol": self.protocol, "reports": self.reports, "per_mesh": self.per_mesh()}
+
+
+def _short_labels(names: Sequence[str]) -> Dict[str, str]:
+    """The shortest unique trailing path of each name, without the file suffix
+    (``155-DTM`` for ``.../155-DTM/155-DTM.acc``; ``<id>/models/model_normalized`` in a
+    ShapeNetCore tree, whose files all share one name)."""
+    parts = {n: (Path(n).with_suffix("").parts if Path(n).suffix else (n,)) for n in names}
+    labels: Dict[str, str] = {}
+    for n, p in parts.items():
+        for k in range(1, len(p) + 1):
+            tail = p[-k:]
+            if sum(1 for q in parts.values() if q[-k:] == tail) == 1:
+                break
+        label = "/".join(tail)
+        labels[n] = label if label not in labels.values() else f"{label} #{len(labels)}"
+    return labels
 
 
 def _mesh_sources(meshes) -> list:
@@ -378,9 +393,11 @@ def iter_test_views(renderer, sources, elevations, views: int, backgrounds, rng:
             offsets = np.sort(rng.uniform(0.0, 360.0, size=V))
         else:
             offsets = (np.arange(V) * (360.0 / V) + rng.uniform(0.0, 360.0)) % 360.0
-        imgs = renderer.render_orbits([ref_m], azimuths=offsets, elevations=elev,
-                                      lighting=lighting)[0]  # (E, V, H, W, 4)
-        renderer.unload(ref_m)
+        try:
+            imgs = renderer.render_orbits([ref_m], azimuths=offsets, elevations=elev,
+                                          lighting=lighting)[0]  # (E, V, H, W, 4)
+        finally:
+            renderer.unload(ref_m)
         flat = imgs.reshape(E * V, size, size, 4)
         bg = backgrounds.crops(E * V, size, rng) if backgrounds is not None else 0.0
         yield name, composite_batch(flat, bg), offsets
@@ -597,6 +614,11 @@ def evaluate_dataset(estimator: PoseEstimator, dataset, renderer=None, *, refere
     known = np.array([getattr(s, "elevation", None) is not None for s in samples])
     elev = np.array([float(getattr(s, "elevation", None) or 0.0) if k else float(reference_elevation)
                      for s, k in zip(samples, known)])
+    bad = np.flatnonzero(~np.isfinite(elev) | (np.abs(elev) > 90))
+    if bad.size:
+        raise ValueError(f"{type(dataset).__name__}: sample {int(bad[0])} "
+                         f"({getattr(samples[bad[0]], 'path', '?')}) has elevation {elev[bad[0]]}, "
+                         "not within [-90, 90] degrees")
     ref_elev = np.array(sorted({float(e) for e in range(-10, 51, 10)} | {float(reference_elevation)}))
     view_ref = np.abs(elev[:, None] - ref_elev[None]).argmin(1)
     ref_orbits, ref_name = _reference_orbits(estimator, renderer, reference, reference_azimuth, ref_elev,

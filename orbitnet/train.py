@@ -1001,11 +1001,12 @@ class Trainer:
             self._pending_rng = None
         stopped_by: Optional[str] = None
         checkpoint: Optional[Path] = None
-        self._start_validation_set()
-        bar = self._progress_bar()
+        bar = None
         meter = _Meter()
         last_batch = last_out = None
         try:
+            self._start_validation_set()
+            bar = self._progress_bar()
             with _StopSignals(quiet=not info.is_main) as stop:
                 try:
                     while self.step < cfg.steps:
@@ -1108,36 +1109,63 @@ class Trainer:
         if not (cfg.val_meshes and self.dist.is_main) or self._val_set is not None or self._val_job:
             return
         import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
 
-        pool = multiprocessing.get_context("spawn").Pool(1)
-        job = pool.apply_async(render_validation_set,
-                               (cfg.val_meshes, self.model.config.image_size, cfg.elevations,
-                                cfg.val_views, cfg.backgrounds, cfg.seed))
-        pool.close()
-        self._val_job = (pool, job)
+        # An executor, not a Pool: a crashed child fails the future (BrokenProcessPool) at once.
+        executor = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+        future = executor.submit(render_validation_set, cfg.val_meshes, self.model.config.image_size,
+                                 cfg.elevations, cfg.val_views, cfg.backgrounds, cfg.seed)
+        self._val_job = (executor, future)
 
     def _stop_validation_job(self) -> None:
-        if self._val_job is not None:
-            self._val_job[0].terminate()
-            self._val_job[0].join()
-            self._val_job = None
+        if self._val_job is None:
+            return
+        executor, future = self._val_job
+        self._val_job = None
+        processes = list((getattr(executor, "_processes", None) or {}).values())
+        future.cancel()
+        executor.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:  # a render still running is not stopped by shutdown()
+            if proc.is_alive():
+                proc.terminate()
+            proc.join(5)
 
     def _validate(self, bar=None) -> Optional[Dict[str, float]]:
-        """Relative pose on the validation views with the current weights (rank 0)."""
+        """Relative pose on the validation views with the current weights (rank 0).
+
+        The first call waits for the views, except under DistributedDataParallel, where the
+        other ranks would wait in a collective meanwhile: there a validation whose views are
+        not ready yet is skipped (the last one of the run waits up to 5 minutes).
+        """
         if not self.dist.is_main:
             return None
         say = bar.write if bar is not None else functools.partial(print, file=sys.stderr)
         if self._val_set is None:
             if self._val_job is None:
                 return None
+            future = self._val_job[1]
+            if self.dist.enabled and not future.done() and self.step < self.config.steps:
+                say(f"orbitnet: step {self.step}: the validation views are still being rendered; "
+                    "validation starts once they are ready")
+                return None
             try:
-                self._val_set = self._val_job[1].get(timeout=1800)
+                self._val_set = future.result(timeout=300 if self.dist.enabled else 1800)
             except Exception as e:  # validation must never cost the run
                 say(f"orbitnet: warning: validation is off for this session: rendering "
-                    f"{self.config.val_meshes} failed: {e}")
+                    f"{self.config.val_meshes} failed: {type(e).__name__}: {e}")
                 return None
             finally:
                 self._stop_validation_job()
+            if self._val_set["skipped"]:
+                say(f"orbitnet: note: {len(self._val_set['skipped'])} validation mesh(es) left out, "
+                    f"{len(self._val_set['names'])} used: " + "; ".join(self._val_set["skipped"][:3]))
+        try:
+            return self._validation_row(say)
+        except Exception as e:  # validation must never cost the run
+            say(f"orbitnet: warning: validation at step {self.step} failed: {type(e).__name__}: {e}")
+            return None
+
+    def _validation_row(self, say) -> Dict[str, float]:
         from .evaluate import evaluate_orbits
         from .pose import PoseEstimator
 
@@ -1322,7 +1350,7 @@ def render_validation_set(meshes: str, size: int, elevations: Tuple[float, ...],
     (:func:`orbitnet.evaluate.iter_test_views`), composited on photographs, as uint8.
 
     Returns ``images`` (N, 3, S, S) uint8, ``azimuths`` (N,), ``groups`` (N,) (mesh and
-    elevation) and the mesh ``names``. Runs in a process of its own (see
+    elevation), the mesh ``names`` and the warnings of the meshes ``skipped``. Runs in a process of its own (see
     :meth:`Trainer._start_validation_set`).
     """
     from .data import BackgroundPool, find_meshes
@@ -1333,8 +1361,8 @@ def render_validation_set(meshes: str, size: int, elevations: Tuple[float, ...],
     rng = np.random.default_rng(np.random.SeedSequence([seed, 4242]))
     E = len(elevations)
     images, azimuths, groups, names = [], [], [], []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # a mesh that fails is left out; the count is reported
+    with warnings.catch_warnings(record=True) as caught:  # a mesh that fails is left out, and named
+        warnings.simplefilter("always")
         for name, x, offsets in iter_test_views(renderer, find_meshes(meshes), elevations, views,
                                                 BackgroundPool(backgrounds), rng):
             m = len(names)
@@ -1342,10 +1370,12 @@ def render_validation_set(meshes: str, size: int, elevations: Tuple[float, ...],
             azimuths.append(np.tile(offsets, E))
             groups.append(m * E + np.repeat(np.arange(E), views))
             names.append(name)
+    skipped = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
     if not names:
-        raise RenderError(f"no mesh under {meshes} could be rendered")
+        raise RenderError(f"no mesh under {meshes} could be rendered"
+                          + (f" ({skipped[0]})" if skipped else " (no mesh files found)"))
     return {"images": np.concatenate(images), "azimuths": np.concatenate(azimuths),
-            "groups": np.concatenate(groups), "names": names}
+            "groups": np.concatenate(groups), "names": names, "skipped": skipped}
 
 
 def plot_validation(history: List[Dict[str, float]], path: Union[str, os.PathLike],

@@ -167,6 +167,17 @@ def test_evaluate_meshes_mechanics(renderer32):
     assert all(c.name in table for c in cars)
     with pytest.raises(ValueError, match="estimate must be one of"):
         res.per_mesh("median")
+    # Meshes of one name stay apart; file names shorten to their shortest unique tail.
+    from dataclasses import replace
+
+    twins = evaluate_meshes(est, [replace(c, name="car") for c in cars], elevations=[0], renderer=renderer32,
+                            views=3, seed=3)
+    assert list(twins.per_mesh()) == ["car", "car #1"]
+    from orbitnet.evaluate import _short_labels
+
+    shapenet = [f"/s/02958343/{i}/models/model_normalized.obj" for i in ("a1", "b2")]
+    assert list(_short_labels(shapenet + ["/t/155-DTM/155-DTM.acc"]).values()) == [
+        "a1/models/model_normalized", "b2/models/model_normalized", "155-DTM"]
     # Same seed, same azimuths and estimates.
     again = evaluate_meshes(est, cars, elevations=[0, 20], backgrounds=BackgroundPool(), renderer=renderer32,
                             views=4, seed=3)
@@ -427,6 +438,18 @@ def test_evaluate_dataset_on_pascal3d_uses_each_objects_elevation(tmp_path, rend
     assert set(res.reports) == {"absolute"} and res.relative == {}
     assert res.reports["absolute"]["bin"]["n"] == 3 and res.protocol["relative_pairs"] == 0
     assert res.absolute["elevation"].tolist() == [10.0, 15.0, 5.0]
+    # Each object is gauged against the reference rendered at its nearest set elevation: 15 -> 10
+    # (the first of two equally near ones), 5 -> 0.
+    from orbitnet.data import composite_batch
+    from orbitnet.evaluate import REFERENCE_CAR_SEED
+    from orbitnet.meshes import procedural_car
+
+    est, x = tiny_estimator(), ds.load(32)
+    ref = renderer32.add(procedural_car(REFERENCE_CAR_SEED))
+    views = composite_batch(renderer32.render_orbits([ref], azimuths=[0.0], elevations=[0.0, 10.0])[0, :, 0], 0.0)
+    renderer32.unload(ref)
+    for i, view in ((0, 1), (1, 1), (2, 0)):
+        assert res.absolute["fourier"][i] == pytest.approx(est.absolute(x[i], reference=(views[view], 0.0)), abs=1e-3)
     assert res.protocol["reference"]["elevation"].startswith("nearest of -10, 0, 10")
     assert "absolute/fourier" in res.table() and "relative" not in res.table()
     with pytest.raises(ValueError, match="reference_elevation must be within"):

@@ -60,6 +60,19 @@ def test_scales_stretch_the_mesh_along_its_own_axes(renderer):
     assert np.array_equal(both[0], both[1]) and np.array_equal(both[0], scaled[0])
     renderer.unload(cube)
     renderer.unload(box)
+    # Oblique faces (the car's bonnet, windscreen, wheels): the shading must follow the scaled
+    # surface, so the normals are transformed by the inverse scale. Measured at 32x32: mean
+    # difference 0.06 levels against the pre-scaled mesh; 0.26 with the normals left unscaled.
+    car = meshes.procedural_car(4)
+    s = np.array([1.0, 0.35, 0.5], np.float32)
+    a = renderer.add_mesh(car.vertices, car.faces, car.colors, normalize=False)
+    b = renderer.add_mesh(car.vertices * s, car.faces, car.colors, normalize=False)
+    light = {"azimuth": 30.0, "elevation": 40.0, "specular": 0.0}
+    by_shader = renderer.render_orbits([a], azimuths=az, elevations=[20], lighting=light, scales=s)[0]
+    by_mesh = renderer.render_orbits([b], azimuths=az, elevations=[20], lighting=light)[0]
+    assert np.abs(by_shader.astype(int) - by_mesh.astype(int)).mean() < 0.15
+    renderer.unload(a)
+    renderer.unload(b)
 
 
 def test_mirror_symmetric_mesh_gives_mirrored_views(renderer):

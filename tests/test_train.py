@@ -14,6 +14,7 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
@@ -572,7 +573,11 @@ def test_validation_on_held_out_meshes_is_logged_and_survives_resume(tmp_path, c
     resumed.fit()
     rows = read_csv(run / "validation.csv")
     assert [int(r["step"]) for r in rows] == [2, 4, 6]
-    # The same views every time: validating twice at one step gives the same figures.
+    # The same views every time: the resumed session rendered them anew, identically...
+    assert np.array_equal(resumed._val_set["images"], t._val_set["images"])
+    assert np.array_equal(resumed._val_set["azimuths"], t._val_set["azimuths"])
+    assert resumed._val_set["skipped"] == [] and resumed._val_job is None  # the render process is gone
+    # ...and validating twice at one step gives the same figures.
     again = resumed._validate()
     assert again["median_error"] == pytest.approx(resumed.val_history[-2]["median_error"], abs=1e-9)
 
@@ -581,6 +586,18 @@ def test_validation_that_cannot_render_warns_and_training_goes_on(tmp_path, caps
     val = tmp_path / "val"
     val.mkdir()
     (val / "broken.ply").write_bytes(b"ply\nformat nonsense\n")
+    # A folder where some meshes render uses those and names the others.
+    part = tmp_path / "part"
+    part.mkdir()
+    (part / "broken.ply").write_bytes(b"ply\nformat nonsense\n")
+    from orbitnet.meshes import procedural_car
+
+    procedural_car(2).save_ply(part / "car2.ply")
+    t = make_trainer(tmp_path / "part_run", steps=1, val_meshes=os.fspath(part), val_every=1, val_views=2)
+    t.fit()
+    err = capsys.readouterr().err
+    assert "1 validation mesh(es) left out, 1 used" in err and "broken.ply" in err
+    assert len(t.val_history) == 1
     t = make_trainer(tmp_path / "run", steps=2, val_meshes=os.fspath(val), val_every=1, val_views=2)
     result = t.fit()
     assert (result.step, result.exit_code) == (2, 0)
