@@ -453,8 +453,7 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
     -------
     MeshEvaluation
     """
-    from . import meshes as builtin
-    from .data import BackgroundPool, composite_batch
+    from .data import BackgroundPool
     from .render import RenderError, Renderer
 
     if not isinstance(estimator, PoseEstimator):
@@ -479,13 +478,8 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
     E, V = elev.size, int(views)
 
     # The synthetic reference, one view per elevation, on black.
-    ref_mesh = builtin.procedural_car(REFERENCE_CAR_SEED) if reference is None else reference
-    ref = renderer.load(ref_mesh, up=up, forward=forward) if isinstance(ref_mesh, (str, os.PathLike)) \
-        else renderer.add(ref_mesh)
-    ref_views = renderer.render_orbits([ref], azimuths=[0.0], elevations=elev,
-                                       start_azimuths=[float(reference_azimuth)], lighting=lighting)
-    renderer.unload(ref)
-    ref_orbits = estimator.orbits(composite_batch(ref_views[0, :, 0], 0.0))  # (E, K, 2)
+    ref_orbits, ref_name = _reference_orbits(estimator, renderer, reference, reference_azimuth, elev,
+                                             up, forward, lighting)  # (E, K, 2)
 
     orbits, azimuths, groups, mesh_of, elev_of, names = [], [], [], [], [], []
     plot_views: Dict[str, Any] = {}
@@ -525,7 +519,7 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
         "pairs_per_orbit": pairs if pairs is not None else V * (V - 1) // 2,
         "relative_pairs": int(rel["true"].size), "absolute_views": int(ab["true"].size),
         "backgrounds": getattr(backgrounds, "source", None) or "black",
-        "reference": {"mesh": getattr(ref_mesh, "name", str(ref_mesh)), "azimuth": float(reference_azimuth),
+        "reference": {"mesh": ref_name, "azimuth": float(reference_azimuth),
                       "background": "black", "elevation": "that of the view"},
         "K": estimator.K, "image_size": size, "seed": int(seed),
         "sign": "relative = theta_j - theta_i, counter-clockwise seen from above, (-180, 180]",
@@ -540,7 +534,7 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
 # --------------------------------------------------------------------------------------------
 
 def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_azimuth: float,
-                      elevations: np.ndarray, up: str, forward: str):
+                      elevations: np.ndarray, up: str, forward: str, lighting=None):
     """Orbits (E, K, 2) of the synthetic reference rendered on black at each elevation."""
     from . import meshes as builtin
     from .data import composite_batch
@@ -550,7 +544,7 @@ def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_a
         else renderer.add(ref_mesh)
     try:
         views = renderer.render_orbits([ref], azimuths=[0.0], elevations=elevations,
-                                       start_azimuths=[float(reference_azimuth)])
+                                       start_azimuths=[float(reference_azimuth)], lighting=lighting)
     finally:
         renderer.unload(ref)
     return estimator.orbits(composite_batch(views[0, :, 0], 0.0)), getattr(ref_mesh, "name", str(ref_mesh))
