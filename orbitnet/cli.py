@@ -228,7 +228,7 @@ def _cmd_export(args) -> int:
 def _cmd_train(args) -> int:
     # Lazy: the other commands do not pay for importing torch, and the CLI loads without
     # orbitnet.data, which Trainer imports only to build its data sources.
-    from .train import TrainConfig, Trainer, checkpoint_path
+    from .train import TrainConfig, Trainer, checkpoint_path, shutdown_distributed
 
     given = {k: v for k, v in vars(args).items() if k in _TRAIN_FIELDS and v is not None}
     if args.no_progress:
@@ -276,13 +276,8 @@ def _cmd_train(args) -> int:
             info = trainer.data.renderer_info()
             print(f"renderer: {info['backend']} {info.get('device') or ''} | "
                   f"{info['gl_renderer']}", file=sys.stderr)
-    try:
-        result = trainer.fit()
-    finally:
-        import torch.distributed as dist
-
-        if dist.is_available() and dist.is_initialized():
-            dist.destroy_process_group()
+    result = trainer.fit()
+    shutdown_distributed()  # only after success: see its docstring
     if main_rank:
         if result.stopped_by is not None:
             where = f"; checkpoint {result.checkpoint}" if result.checkpoint else ""

@@ -60,6 +60,7 @@ __all__ = [
     "TrainResult",
     "DistInfo",
     "init_distributed",
+    "shutdown_distributed",
     "resolve_device",
     "make_data",
     "make_real_data",
@@ -392,6 +393,21 @@ def init_distributed(device: str = "auto") -> DistInfo:
             torch.cuda.set_device(dev)
         dist.init_process_group(backend="nccl" if dev.type == "cuda" else "gloo")
     return DistInfo(dist.get_rank(), dist.get_world_size(), local_rank)
+
+
+def shutdown_distributed() -> None:
+    """Leave the default process group, if one was joined (a no-op otherwise).
+
+    Call it once per process after a *successful* run. A process that exits with a gloo group
+    still alive can abort in interpreter teardown ("terminate called without an active
+    exception") while gloo's worker threads are destroyed; NCCL warns and may block its peers.
+    After an exception it is better not to call it: destroying a group while another rank waits
+    in a collective can hang, and ``torchrun`` ends the other ranks anyway.
+    """
+    import torch.distributed as dist
+
+    if dist.is_available() and dist.is_initialized():
+        dist.destroy_process_group()
 
 
 def _all_mean(values: Tensor, info: DistInfo) -> Tensor:
