@@ -237,6 +237,10 @@ def _cmd_train(args) -> int:
         given["tensorboard"] = False
     if args.no_plots:
         given["plots"] = False
+    if args.no_val:
+        if args.val_meshes is not None:
+            raise ValueError("--no-val and --val-meshes exclude each other")
+        given["val_meshes"] = None
     if args.resume is not None:
         if args.out is not None:
             raise ValueError("--out and --resume exclude each other: a resumed run continues "
@@ -408,6 +412,9 @@ def _add_train_parser(sub) -> None:
     g.add_argument("--val-meshes", dest="val_meshes", metavar="DIR",
                    help="held-out meshes: measure relative pose on them every --val-every steps and at "
                         "the end (validation.csv, TensorBoard, plots/validation.png)")
+    g.add_argument("--no-val", dest="no_val", action="store_true",
+                   help="no validation (on --resume: stop validating, e.g. when the run's "
+                        "--val-meshes folder has moved; its history stays in the checkpoint)")
     g.add_argument("--val-every", dest="val_every", type=_positive_int, metavar="N",
                    help=f"steps between validations (default: {d['val_every']})")
     g.add_argument("--val-views", dest="val_views", type=_positive_int, metavar="V",

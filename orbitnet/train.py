@@ -897,6 +897,10 @@ class Trainer:
                 and saved.get("stage2_start") is None):
             # Real images added to a stage-1 run: stage 2 starts where the run stands.
             changes["stage2_start"] = int(state["step"])
+        gone = saved.get("val_meshes")
+        if "val_meshes" not in changes and gone is not None and not Path(gone).is_dir():
+            raise ValueError(f"the run validates on {gone!r}, which is no longer a folder: give "
+                             f"its new place with --val-meshes DIR, or stop validating with --no-val")
         config = TrainConfig.from_dict(saved, **{**changes, "out": os.fspath(path.parent)})
         model_config = OrbitNetConfig.from_dict(state["model_config"])
         trainer = cls(config, model_config, data=data, real_data=real_data)

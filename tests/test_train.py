@@ -446,6 +446,8 @@ def test_cli_value_errors(tmp_path, capsys):
     assert code == 2 and "orbitnet: error: cannot resume from" in err
     code, err = run_cli(["--resume", os.fspath(tmp_path), "--out", os.fspath(tmp_path)], capsys)
     assert code == 2 and "--out and --resume exclude each other" in err
+    code, err = run_cli(["--no-val", "--val-meshes", os.fspath(tmp_path)], capsys)
+    assert code == 2 and "--no-val and --val-meshes exclude each other" in err
     code, err = run_cli(["--device", "cuda:x"], capsys)
     assert code == 2 and "orbitnet: error:" in err
     make_trainer(tmp_path, steps=1).fit()
@@ -580,6 +582,15 @@ def test_validation_on_held_out_meshes_is_logged_and_survives_resume(tmp_path, c
     # ...and validating twice at one step gives the same figures.
     again = resumed._validate()
     assert again["median_error"] == pytest.approx(resumed.val_history[-2]["median_error"], abs=1e-9)
+
+    # A validation folder that has moved: resume says how to go on, and --no-val (None) does.
+    val.rename(tmp_path / "moved")
+    with pytest.raises(ValueError, match="no longer a folder: give its new place with --val-meshes"):
+        Trainer.from_checkpoint(run, data=TinyOrbitData(batch_size=B), steps=7)
+    off = Trainer.from_checkpoint(run, data=TinyOrbitData(batch_size=B), steps=7, val_meshes=None)
+    off.fit()
+    assert len(read_csv(run / "validation.csv")) == 3 and len(off.val_history) == 3
+    assert load_checkpoint(run)["step"] == 7 and len(load_checkpoint(run)["val_history"]) == 3
 
 
 def test_validation_that_cannot_render_warns_and_training_goes_on(tmp_path, capsys):
