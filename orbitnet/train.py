@@ -402,11 +402,13 @@ def shutdown_distributed() -> None:
     still alive can abort in interpreter teardown ("terminate called without an active
     exception") while gloo's worker threads are destroyed; NCCL warns and may block its peers.
     After an exception it is better not to call it: destroying a group while another rank waits
-    in a collective can hang, and ``torchrun`` ends the other ranks anyway.
+    in a collective can hang, and ``torchrun`` ends the other ranks anyway. All ranks must call
+    it: it waits for the others (a barrier) before leaving.
     """
     import torch.distributed as dist
 
     if dist.is_available() and dist.is_initialized():
+        dist.barrier()  # no rank tears its connections down while a peer still uses them
         dist.destroy_process_group()
 
 
