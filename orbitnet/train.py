@@ -692,7 +692,11 @@ class _Objective(nn.Module):
 
 
 class _StopSignals:
-    """SIGINT / SIGTERM ask the loop to stop after the current step (a second one aborts)."""
+    """SIGINT / SIGTERM ask the loop to stop after the current step (a second one aborts).
+
+    A signal the parent process ignores (as shells do with SIGINT for background jobs) stays
+    ignored, as Python itself leaves it.
+    """
 
     def __init__(self, quiet: bool = False) -> None:
         self.signum: Optional[int] = None
@@ -710,6 +714,8 @@ class _StopSignals:
     def __enter__(self) -> "_StopSignals":
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
+                if signal.getsignal(sig) is signal.SIG_IGN:
+                    continue  # ignored by whoever started us (a background job's SIGINT): keep it so
                 self._old[sig] = signal.signal(sig, self._handle)
         return self
 

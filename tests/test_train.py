@@ -313,32 +313,59 @@ def test_save_checkpoint_atomic_replaces(tmp_path):
 # ---- interruption -------------------------------------------------------------------------
 
 
-def test_keyboard_interrupt_saves_and_resumes(tmp_path):
+@pytest.fixture
+def sigint_handled():
+    """Python's own SIGINT handler for the test, even in a background job (which ignores SIGINT)."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+def test_keyboard_interrupt_saves_and_resumes(tmp_path, sigint_handled):
     def boom():
         raise KeyboardInterrupt
 
     data = Interrupting(TinyOrbitData(batch_size=B), after=3, action=boom)
     t = make_trainer(tmp_path, steps=10, data=data)
+    before = signal.getsignal(signal.SIGINT)
     result = t.fit()
     assert (result.step, result.stopped_by, result.exit_code) == (3, "KeyboardInterrupt", 130)
     assert result.checkpoint == tmp_path / "last.pt"
     assert load_checkpoint(tmp_path)["step"] == 3
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert signal.getsignal(signal.SIGINT) is before  # restored
     resumed = Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B))
     assert resumed.fit().step == 10
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_signal_finishes_the_step_then_saves(tmp_path, sig):
+def test_signal_finishes_the_step_then_saves(tmp_path, sig, sigint_handled):
     data = Interrupting(TinyOrbitData(batch_size=B), after=2,
                         action=lambda: os.kill(os.getpid(), sig))
     t = make_trainer(tmp_path, steps=10, data=data)
+    before = signal.getsignal(sig)
     result = t.fit()
     # The signal arrived while batch 3 was being made: step 3 completes, then the run stops.
     assert (result.step, result.stopped_by) == (3, sig.name)
     assert result.exit_code == 128 + sig
     assert load_checkpoint(tmp_path)["step"] == 3
-    assert signal.getsignal(sig) in (signal.default_int_handler, signal.SIG_DFL)
+    assert signal.getsignal(sig) is before  # restored
+
+
+def test_an_ignored_sigint_stays_ignored(tmp_path):
+    """Shells start background jobs with SIGINT ignored; the trainer must not take it over."""
+    seen = []
+    data = Interrupting(TinyOrbitData(batch_size=B), after=2,
+                        action=lambda: (seen.append(signal.getsignal(signal.SIGINT)),
+                                        os.kill(os.getpid(), signal.SIGINT),
+                                        os.kill(os.getpid(), signal.SIGTERM)))
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        result = make_trainer(tmp_path, steps=10, data=data).fit()
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, old)
+    assert seen == [signal.SIG_IGN]
+    assert (result.step, result.stopped_by) == (3, "SIGTERM")  # SIGINT did nothing, SIGTERM stopped
 
 
 def test_sigterm_to_the_whole_process_group_with_workers_saves_cleanly(tmp_path):
