@@ -353,7 +353,10 @@ def _read_image(path: Union[str, os.PathLike]) -> np.ndarray:
             elif im.mode not in ("L", "LA", "RGB", "RGBA", "I", "I;16", "F"):
                 im = im.convert("RGB")
             img = np.array(im)  # a copy numpy owns (asarray would be read-only)
-    except (UnidentifiedImageError, OSError, ValueError) as e:  # corrupt or unsupported: name the file
+    except UnidentifiedImageError:  # PIL's message names a BytesIO, not the file
+        what = "the file is empty" if p.stat().st_size == 0 else "not an image format PIL reads"
+        raise ValueError(f"{p}: cannot read image: {what}") from None
+    except (OSError, ValueError) as e:  # corrupt or unsupported: name the file
         raise ValueError(f"{p}: cannot read image: {e}") from None
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)

@@ -229,8 +229,11 @@ def test_prepare_images_errors(tmp_path):
         prepare_images(tmp_path / "missing.png", 32)
     bad = tmp_path / "bad.png"
     bad.write_bytes(b"not a png")
-    with pytest.raises(ValueError, match="bad.png: cannot read image"):
+    with pytest.raises(ValueError, match="bad.png: cannot read image: not an image format PIL reads$"):
         prepare_images(bad, 32)
+    (tmp_path / "empty.png").write_bytes(b"")
+    with pytest.raises(ValueError, match="empty.png: cannot read image: the file is empty"):
+        prepare_images(tmp_path / "empty.png", 32)
     with pytest.raises(ValueError, match="background must be a grey level or an RGB triple"):
         prepare_images(np.zeros((32, 32, 3), np.uint8), 32, background=300)
     with pytest.raises(ValueError, match="the list is empty"):

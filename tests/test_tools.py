@@ -55,6 +55,14 @@ def test_render_orbits_bad_arguments(args, message, tmp_path):
     assert re.search(message, res.stderr), res.stderr
 
 
+def test_render_orbits_with_no_mesh_at_all_fails_and_writes_nothing(tmp_path):
+    (tmp_path / "empty").mkdir()
+    res = run(BIN / "render_orbits", "-q", "-o", tmp_path / "out", tmp_path / "empty")
+    assert res.returncode == 2, res.stderr
+    assert "no mesh files under" in res.stderr and "nothing written" in res.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_render_orbits_writes_a_static_dataset_and_skips_bad_meshes(mesh_dir, tmp_path):
     bad = tmp_path / "broken.obj"
     bad.write_text("f 1 2 3\n")

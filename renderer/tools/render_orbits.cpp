@@ -60,7 +60,8 @@ options:
 
 Axes: z up, car front +x; at azimuth 0 the camera faces the car's front and the
 object turns counter-clockwise seen from above. A mesh that fails to import is
-reported and skipped; the exit status is then 1. Bad options give status 2.
+reported and skipped; the exit status is then 1. Bad options, or inputs that
+hold no mesh file at all, give status 2.
 )";
 
 struct Options {
@@ -301,6 +302,10 @@ int main(int argc, char** argv) {
                 const auto slash = root.find_last_of('/');  // a file given directly: its name
                 items.push_back({root, mesh_id(slash == std::string::npos ? "" : root.substr(0, slash), root)});
             }
+        }
+        if (items.empty()) {  // every input was an empty folder: there is nothing to write
+            std::fprintf(stderr, "render_orbits: no mesh files found in the inputs given; nothing written\n");
+            return 2;
         }
         if (!make_dirs(o.out + "/images")) {
             std::fprintf(stderr, "render_orbits: cannot create output directory %s: %s\n", o.out.c_str(),
