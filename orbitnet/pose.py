@@ -513,17 +513,16 @@ def _read_checkpoint(p: Path, device) -> Any:
     if load_checkpoint is not None:
         try:
             return load_checkpoint(p)
-        except ValueError as e:  # not a *training* checkpoint: perhaps a model-only file
-            first_error: Optional[Exception] = e
-    else:
-        first_error = None
+        except ValueError:  # not a *training* checkpoint: perhaps a model-only file
+            pass
     try:
         try:
             return torch.load(p, map_location=device, weights_only=True)
         except pickle.UnpicklingError:  # checkpoints are trusted files (see load_model)
             return torch.load(p, map_location=device, weights_only=False)
     except Exception as e:
-        raise CheckpointError(f"{p}: cannot read the checkpoint: {first_error or e}") from None
+        raise CheckpointError(f"{p}: cannot read the checkpoint (damaged, truncated or not a "
+                              f"torch file): {type(e).__name__}: {e}") from None
 
 
 def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, torch.device] = "cpu") -> OrbitNet:

@@ -625,8 +625,9 @@ def load_checkpoint(run: Union[str, os.PathLike]) -> Dict[str, Any]:
             # A data source's state_dict() may hold objects that the restricted unpickler
             # refuses; the file is this run's own checkpoint, named by the user.
             state = torch.load(path, map_location="cpu", weights_only=False)
-    except (pickle.UnpicklingError, EOFError, RuntimeError, ValueError) as e:
-        raise ValueError(f"{os.fspath(path)!r} is not a readable checkpoint: {e}") from e
+    except Exception as e:  # torch's unpickler fails on garbage with any error (KeyError, ...)
+        raise ValueError(f"{os.fspath(path)!r} is not a readable checkpoint (damaged, truncated "
+                         f"or not a torch file): {type(e).__name__}: {e}") from e
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{os.fspath(path)!r} is not an orbitnet training checkpoint")
     return state

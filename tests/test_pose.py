@@ -327,6 +327,13 @@ def test_bad_checkpoints(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"garbage")
     with pytest.raises(CheckpointError, match="junk.pt: cannot read the checkpoint"):
         PoseEstimator.from_checkpoint(tmp_path / "junk.pt")
+    # Garbage that torch's unpickler chokes on with a KeyError, and a truncated real checkpoint.
+    (tmp_path / "text.pt").write_bytes(b"junk\n")
+    with pytest.raises(CheckpointError, match=r"text.pt: cannot read the checkpoint \(damaged"):
+        PoseEstimator.from_checkpoint(tmp_path / "text.pt")
+    (tmp_path / "cut.pt").write_bytes(pose.DEFAULT_MODEL.read_bytes()[:4096])
+    with pytest.raises(CheckpointError, match=r"cut.pt: cannot read the checkpoint \(damaged"):
+        PoseEstimator.from_checkpoint(tmp_path / "cut.pt")
     torch.save({"weights": {}}, tmp_path / "keys.pt")
     with pytest.raises(CheckpointError, match=r"not an orbitnet checkpoint .* found keys \['weights'\]"):
         PoseEstimator.from_checkpoint(tmp_path / "keys.pt")

@@ -262,6 +262,9 @@ def test_resume_refuses_to_change_the_run(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="not a readable checkpoint"):
         Trainer.from_checkpoint(tmp_path / "junk.pt")
+    (tmp_path / "text.pt").write_bytes(b"junk\n")  # torch's unpickler raises KeyError on this
+    with pytest.raises(ValueError, match=r"not a readable checkpoint \(damaged.*KeyError"):
+        Trainer.from_checkpoint(tmp_path / "text.pt")
 
 
 def test_resume_of_a_finished_run_does_nothing(tmp_path):
