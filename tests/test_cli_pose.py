@@ -98,6 +98,13 @@ def test_cli_eval_with_checkpoint(tmp_path, capsys):
         png_size(plot_dir / f"{name}.png")
     assert main(["eval", "--meshes", str(tmp_path / "nothing"), "--checkpoint", str(tmp_path / "m.pt")]) == 2
     assert "is not a directory" in capsys.readouterr().err
+    # Nothing loads: the error comes with the warnings that say why.
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "bad.ply").write_bytes(b"ply\nformat nonsense\n")
+    assert main(["eval", "--meshes", str(tmp_path / "broken"), "--checkpoint", str(tmp_path / "m.pt"),
+                 "--backgrounds", "none"]) == 1
+    err = capsys.readouterr().err
+    assert "warning: skipping mesh" in err and "bad.ply" in err and "every mesh failed to load" in err
 
 
 # ---- the end of orbitnet demo ---------------------------------------------------------------------------
