@@ -726,12 +726,15 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, RenderError) as e:
         print(f"orbitnet: error: {e}", file=sys.stderr)
         return 2 if isinstance(e, ValueError) else 1
+    except OSError as e:  # a file that cannot be read or written
+        if isinstance(e, BrokenPipeError):  # output piped into `head` and the like
+            sys.stderr.close()
+            return 0
+        print(f"orbitnet: error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("orbitnet: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into `head` and the like
-        sys.stderr.close()
-        return 0
 
 
 if __name__ == "__main__":

@@ -71,9 +71,16 @@ def extract_torcs(dest: str | os.PathLike, deb: str | os.PathLike | None = None,
     Raises
     ------
     RuntimeError
-        When no source works, with the command's error output.
+        When ``dest`` cannot be created or written (checked before any download), or when no
+        source works, with the command's error output.
     """
     dest = Path(dest)
+    try:  # before any download: a destination that cannot be made fails at once
+        dest.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RuntimeError(f"cannot create the destination {os.fspath(dest)}: {e.strerror}") from None
+    if not os.access(dest, os.W_OK | os.X_OK):
+        raise RuntimeError(f"the destination {os.fspath(dest)} is not writable")
     if deb is None and INSTALLED.is_dir():
         return _copy_cars(INSTALLED, dest, test)
     with tempfile.TemporaryDirectory(prefix="orbitnet-torcs-") as tmp:

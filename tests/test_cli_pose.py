@@ -61,6 +61,12 @@ def test_cli_compare_with_checkpoint(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "theta_B - theta_A" in out and "orbit bin (paper, delta* =" in out and "Fourier" in out
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # A plot path that cannot be written: an error naming it, not a traceback.
+    (tmp_path / "plain").write_text("x")
+    assert main(["compare", a, b, "--checkpoint", str(tmp_path / "m.pt"), "--device", "cpu",
+                 "--plot", str(tmp_path / "plain" / "curve.png")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("orbitnet: error: ") and "plain" in err and "Traceback" not in err
 
 
 # ---- orbitnet eval ------------------------------------------------------------------------------------

@@ -30,3 +30,19 @@ def test_split_rejects_unknown_cars(torcs_dir, tmp_path):
 def test_held_out_cars_include_the_shared_test_cars():
     # The evaluation cars that CI carries must not be among the training cars of the shipped model.
     assert {"155-DTM", "acura-nsx-sz", "baja-bug", "car1-trb1"} <= set(torcs.HELD_OUT_CARS)
+
+
+def test_a_destination_that_cannot_be_made_fails_before_any_download(tmp_path, monkeypatch, capsys):
+    from orbitnet.cli import main
+
+    def no_download(*a, **k):
+        raise AssertionError("apt-get must not run when the destination is unusable")
+
+    monkeypatch.setattr(torcs.subprocess, "run", no_download)
+    monkeypatch.setattr(torcs, "INSTALLED", tmp_path / "not-installed")
+    (tmp_path / "plain-file").write_text("x")
+    dest = tmp_path / "plain-file" / "cars"  # under a file: mkdir fails (even as root)
+    with pytest.raises(RuntimeError, match="cannot create the destination .*plain-file/cars: Not a directory"):
+        torcs.extract_torcs(dest)
+    assert main(["data", "torcs", str(dest)]) == 1
+    assert "orbitnet: error: cannot create the destination" in capsys.readouterr().err
