@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import textwrap
 import time
@@ -711,6 +712,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """The CLI's warnings from orbitnet itself as one line; others as Python shows them."""
+    if os.path.abspath(filename).startswith(_PACKAGE_DIR + os.sep):
+        print(f"orbitnet: warning: {message}", file=sys.stderr if file is None else file)
+    else:
+        _previous_showwarning(message, category, filename, lineno, file, line)
+
+
+_previous_showwarning = warnings.showwarning  # what main() found in place; restored after it
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -721,6 +736,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--azimuths must be at least 1, got {args.azimuths}")
     from .render import RenderError
 
+    global _previous_showwarning
+    _previous_showwarning = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         return int(args.func(args) or 0)
     except (ValueError, RenderError) as e:
@@ -735,6 +753,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("orbitnet: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = _previous_showwarning
 
 
 if __name__ == "__main__":

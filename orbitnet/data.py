@@ -234,7 +234,8 @@ class _MeshCache:
                 ref = self.renderer.add(src)
         except RenderError as e:
             self.failed.add(i)
-            warnings.warn(f"skipping mesh {src}: {e}", RuntimeWarning, stacklevel=2)
+            what = str(e) if str(e).startswith(str(src)) else f"{src}: {e}"  # name it once
+            warnings.warn(f"skipping mesh {what}", RuntimeWarning, stacklevel=2)
             if len(self.failed) == len(self.sources):
                 raise RenderError("every mesh failed to load; see the warnings above") from None
             return None

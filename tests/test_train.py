@@ -455,6 +455,21 @@ def run_cli(args, capsys):
     return code, capsys.readouterr().err
 
 
+@pytest.mark.filterwarnings("always::RuntimeWarning")  # shown, as outside pytest
+def test_cli_shows_its_warnings_as_one_line(tmp_path, capsys):
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "b.ply").write_bytes(b"ply\nformat nonsense\n")
+    code, err = run_cli(["--live-render", "--meshes", os.fspath(broken), "--procedural", "0",
+                         "--steps", "1", "--workers", "0", "--no-progress", "--out",
+                         os.fspath(tmp_path / "run")], capsys)
+    assert code == 1
+    line = next(x for x in err.splitlines() if "skipping mesh" in x)
+    assert line.startswith(f"orbitnet: warning: skipping mesh {broken / 'b.ply'}: assimp could not")
+    assert line.count("b.ply") == 1 and "RuntimeWarning" not in err
+    assert "every mesh failed to load; see the warnings above" in err
+
+
 @pytest.mark.parametrize("args, match", [
     (["--steps", "0"], "--steps: must be a positive integer, got '0'"),
     (["--workers", "-1"], "--workers: must be a non-negative integer"),
