@@ -229,7 +229,7 @@ def _cmd_export(args) -> int:
 def _cmd_train(args) -> int:
     # Lazy: the other commands do not pay for importing torch, and the CLI loads without
     # orbitnet.data, which Trainer imports only to build its data sources.
-    from .train import TrainConfig, Trainer, checkpoint_path, shutdown_distributed
+    from .train import TrainConfig, Trainer, checkpoint_path, exit_distributed
 
     given = {k: v for k, v in vars(args).items() if k in _TRAIN_FIELDS and v is not None}
     if args.no_progress:
@@ -282,7 +282,6 @@ def _cmd_train(args) -> int:
             print(f"renderer: {info['backend']} {info.get('device') or ''} | "
                   f"{info['gl_renderer']}", file=sys.stderr)
     result = trainer.fit()
-    shutdown_distributed()  # only after success: see its docstring
     if main_rank:
         if result.stopped_by is not None:
             where = f"; checkpoint {result.checkpoint}" if result.checkpoint else ""
@@ -295,6 +294,7 @@ def _cmd_train(args) -> int:
             print(f"orbitnet: trained to step {result.step}; checkpoint {result.checkpoint}, "
                   f"metrics {Path(cfg.out) / 'metrics.csv'}, plots {Path(cfg.out) / 'plots'}",
                   file=sys.stderr)
+    exit_distributed(result.exit_code)  # under torchrun, after success only: see its docstring
     return result.exit_code
 
 

@@ -61,6 +61,7 @@ __all__ = [
     "DistInfo",
     "init_distributed",
     "shutdown_distributed",
+    "exit_distributed",
     "resolve_device",
     "make_data",
     "make_real_data",
@@ -410,6 +411,31 @@ def shutdown_distributed() -> None:
     if dist.is_available() and dist.is_initialized():
         dist.barrier()  # no rank tears its connections down while a peer still uses them
         dist.destroy_process_group()
+
+
+def exit_distributed(code: int = 0) -> None:
+    """End a ``torchrun`` rank after a successful run: leave the group, then exit at once.
+
+    Even after :func:`shutdown_distributed`, a gloo rank aborted now and then while the
+    interpreter tore itself down (std::terminate, "terminate called without an active
+    exception", with no Python frame left: about one run in 60-100 of the two-rank test here).
+    ``torchrun`` then reports the whole run as failed, after everything was saved. So a rank
+    whose work is done flushes its output and leaves with ``os._exit``, skipping that teardown.
+    Everything the run writes is closed by then (checkpoints are written atomically, logs and
+    DataLoader workers are closed by :meth:`Trainer.fit`). Outside ``torchrun`` (no process
+    group) this only returns, so it is safe to call from any entry point.
+    """
+    import torch.distributed as dist
+
+    if not (dist.is_available() and dist.is_initialized()):
+        return
+    shutdown_distributed()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # closed or broken: nothing left to lose
+            pass
+    os._exit(code)
 
 
 def _all_mean(values: Tensor, info: DistInfo) -> Tensor:

@@ -123,7 +123,7 @@ class TinyRealPairs(TinyOrbitData):
 
 def _ddp_main(out: str, steps: int) -> None:
     """One rank of the DDP test: train ``steps`` steps, save this rank's parameters."""
-    from orbitnet.train import TrainConfig, Trainer, init_distributed, shutdown_distributed
+    from orbitnet.train import TrainConfig, Trainer, exit_distributed, init_distributed
 
     dist = init_distributed("cpu")
     data = TinyOrbitData(batch_size=2, seed=3, rank=dist.rank, world_size=dist.world_size)
@@ -137,7 +137,7 @@ def _ddp_main(out: str, steps: int) -> None:
     params = {k: v.detach().clone() for k, v in trainer.model.state_dict().items()}
     torch.save({"params": params, "theta1": first.theta1, "world_size": dist.world_size},
                Path(out) / f"rank{dist.rank}.pt")
-    shutdown_distributed()
+    exit_distributed(0)  # as `orbitnet train` ends a rank
 
 
 if __name__ == "__main__":

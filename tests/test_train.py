@@ -564,6 +564,26 @@ def test_ddp_two_processes_stay_identical(tmp_path):
     assert not all(torch.equal(init.state_dict()[k], ck["model"][k]) for k in ck["model"])
 
 
+def test_torchrun_orbitnet_train_ends_every_rank_cleanly(tmp_path):
+    """The documented entry point, `torchrun ... -m orbitnet train`, exits 0 on every rank."""
+    from orbitnet.meshes import encode_png
+
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    pixels = torch.randint(0, 256, (64, 64, 3), generator=torch.Generator().manual_seed(2))
+    (photos / "noise.png").write_bytes(encode_png(pixels.to(torch.uint8).numpy()))
+    run = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2",
+         "-m", "orbitnet", "train", "--live-render", "--preset", "cpu", "--procedural", "2",
+         "--steps", "2", "--batch-size", "2", "--workers", "0", "--no-progress", "--no-plots",
+         "--no-tensorboard", "--backgrounds", os.fspath(photos), "--out", os.fspath(tmp_path / "run")],
+        capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert run.stderr.count("orbitnet: trained to step 2") == 1  # the main rank reports
+    ck = load_checkpoint(tmp_path / "run")
+    assert ck["step"] == 2 and ck["world_size"] == 2 and len(ck["ranks"]) == 2
+
+
 # ---- export ---------------------------------------------------------------------------------
 
 def test_export_keeps_the_model_and_drops_the_resume_state(tmp_path, capsys):
