@@ -96,11 +96,9 @@ def _cmd_render(args) -> int:
         labels.append(name)
     for path in _collect_meshes(args.meshes):
         try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
+            with warnings.catch_warnings():
+                warnings.simplefilter("always")  # every mesh's warnings, shown by _show_warning
                 refs.append(r.load(path, up=args.up, forward=args.forward))
-            for w in caught:
-                print(f"orbitnet: warning: {w.message}", file=sys.stderr)
             labels.append(f"{path.stem} ({refs[-1].triangles} tri)")
         except RenderError as e:
             print(f"orbitnet: error: {e}", file=sys.stderr)
@@ -508,44 +506,39 @@ def _cmd_eval(args) -> int:
     renderer = Renderer(size=est.image_size, backend=args.backend, device=args.gl_device)
     info = renderer.info()
     where = f"renderer {info['backend']} ({info['gl_renderer']}); model K={est.K} on {est.device}"
-    caught: list = []
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            if args.meshes is not None:
-                meshes = find_meshes(args.meshes)
-                backgrounds = None if args.backgrounds == "none" else \
-                    BackgroundPool(None if args.backgrounds == "skimage" else args.backgrounds)
-                print(f"orbitnet eval: {len(meshes)} meshes, elevations "
-                      f"{', '.join(f'{e:g}' for e in args.elevations)}, {args.views} views each, backgrounds: "
-                      f"{backgrounds.source if backgrounds else 'black'}; {where}", file=sys.stderr)
-                result = evaluate_meshes(est, meshes, elevations=args.elevations, backgrounds=backgrounds,
-                                         renderer=renderer, views=args.views, pairs=args.pairs,
-                                         reference=args.reference, reference_azimuth=args.reference_azimuth,
-                                         seed=args.seed, up=args.up, forward=args.forward)
-                grouping = "views of the same mesh and elevation"
-            else:
-                from .datasets import EPFLCars, Pascal3DCars
-                from .evaluate import evaluate_dataset
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")  # every skipped mesh, shown as it comes (_show_warning)
+        if args.meshes is not None:
+            meshes = find_meshes(args.meshes)
+            backgrounds = None if args.backgrounds == "none" else \
+                BackgroundPool(None if args.backgrounds == "skimage" else args.backgrounds)
+            print(f"orbitnet eval: {len(meshes)} meshes, elevations "
+                  f"{', '.join(f'{e:g}' for e in args.elevations)}, {args.views} views each, backgrounds: "
+                  f"{backgrounds.source if backgrounds else 'black'}; {where}", file=sys.stderr)
+            result = evaluate_meshes(est, meshes, elevations=args.elevations, backgrounds=backgrounds,
+                                     renderer=renderer, views=args.views, pairs=args.pairs,
+                                     reference=args.reference, reference_azimuth=args.reference_azimuth,
+                                     seed=args.seed, up=args.up, forward=args.forward)
+            grouping = "views of the same mesh and elevation"
+        else:
+            from .datasets import EPFLCars, Pascal3DCars
+            from .evaluate import evaluate_dataset
 
-                if args.epfl is not None:
-                    split = args.split
-                    if split not in ("train", "test", "all"):
-                        split = _int_list(split, "--split")
-                    dataset = EPFLCars(args.epfl, split=split)
-                    grouping = "frames of the same EPFL sequence"
-                else:
-                    dataset = Pascal3DCars(args.pascal3d, subset=args.subset)
-                    grouping = ""
-                print(f"orbitnet eval: {type(dataset).__name__} {len(dataset)} images from "
-                      f"{args.epfl or args.pascal3d}; {where}", file=sys.stderr)
-                result = evaluate_dataset(est, dataset, renderer, reference=args.reference,
-                                          reference_azimuth=args.reference_azimuth,
-                                          reference_elevation=args.reference_elevation, pairs=args.pairs,
-                                          seed=args.seed, up=args.up, forward=args.forward)
-    finally:  # also when every mesh failed: the warnings say why
-        for w in caught:
-            print(f"orbitnet: warning: {w.message}", file=sys.stderr)
+            if args.epfl is not None:
+                split = args.split
+                if split not in ("train", "test", "all"):
+                    split = _int_list(split, "--split")
+                dataset = EPFLCars(args.epfl, split=split)
+                grouping = "frames of the same EPFL sequence"
+            else:
+                dataset = Pascal3DCars(args.pascal3d, subset=args.subset)
+                grouping = ""
+            print(f"orbitnet eval: {type(dataset).__name__} {len(dataset)} images from "
+                  f"{args.epfl or args.pascal3d}; {where}", file=sys.stderr)
+            result = evaluate_dataset(est, dataset, renderer, reference=args.reference,
+                                      reference_azimuth=args.reference_azimuth,
+                                      reference_elevation=args.reference_elevation, pairs=args.pairs,
+                                      seed=args.seed, up=args.up, forward=args.forward)
     p = result.protocol
     relative = f"relative pose: {p['relative_pairs']} pairs of {grouping}; " if p["relative_pairs"] else ""
     print(f"{relative}absolute pose: {p['absolute_views']} views gauged against {p['reference']['mesh']} "

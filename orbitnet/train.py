@@ -889,7 +889,7 @@ class Trainer:
         self.history: List[Dict[str, float]] = []
         self.val_history: List[Dict[str, float]] = []  # one row per validation
         self._val_set: Optional[Dict[str, Any]] = None
-        self._val_job = None  # (pool, AsyncResult) rendering the validation views
+        self._val_job = None  # (executor, future) rendering the validation views
         self.elapsed = 0.0  # training seconds over all sessions of the run
         # Batches taken from each source so far (a source with skip_to() resumes from them).
         self.batches_read = {"data": 0, "real_data": 0}
