@@ -211,6 +211,11 @@ def find_meshes(directory: str | os.PathLike, include_lods: bool = False) -> lis
     return files
 
 
+def skipping_mesh(name, error: Exception) -> str:
+    """The warning for a mesh left out, naming it once (a load error starts with its path)."""
+    return f"skipping mesh {error}" if str(error).startswith(str(name)) else f"skipping mesh {name}: {error}"
+
+
 class _MeshCache:
     """The meshes of one process's renderer, loaded on first use and evicted least recently used."""
 
@@ -234,8 +239,7 @@ class _MeshCache:
                 ref = self.renderer.add(src)
         except RenderError as e:
             self.failed.add(i)
-            what = str(e) if str(e).startswith(str(src)) else f"{src}: {e}"  # name it once
-            warnings.warn(f"skipping mesh {what}", RuntimeWarning, stacklevel=2)
+            warnings.warn(skipping_mesh(src, e), RuntimeWarning, stacklevel=2)
             if len(self.failed) == len(self.sources):
                 raise RenderError("every mesh failed to load; see the warnings above") from None
             return None

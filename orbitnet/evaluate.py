@@ -377,7 +377,7 @@ def iter_test_views(renderer, sources, elevations, views: int, backgrounds, rng:
     ``offsets`` (degrees) shared by the elevations. Meshes that fail to load are skipped with a
     warning. The draws from ``rng`` are the protocol's: azimuths, then crops, mesh by mesh.
     """
-    from .data import composite_batch
+    from .data import composite_batch, skipping_mesh
     from .render import RenderError
 
     elev = np.asarray(elevations, dtype=np.float64)
@@ -387,7 +387,7 @@ def iter_test_views(renderer, sources, elevations, views: int, backgrounds, rng:
         try:
             ref_m = renderer.load(src, up=up, forward=forward) if isinstance(src, Path) else renderer.add(src)
         except RenderError as e:
-            warnings.warn(f"skipping mesh {name}: {e}", RuntimeWarning, stacklevel=2)
+            warnings.warn(skipping_mesh(name, e), RuntimeWarning, stacklevel=2)
             continue
         if continuous:
             offsets = np.sort(rng.uniform(0.0, 360.0, size=V))
