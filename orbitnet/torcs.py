@@ -6,17 +6,15 @@ fetched with ``apt-get download`` and unpacked with ``dpkg -x``; nothing is inst
 """
 from __future__ import annotations
 
-import glob
 import os
 import shutil
-import subprocess
-import tempfile
 from pathlib import Path
+
+from .debian import check_destination, package_path
 
 __all__ = ["extract_torcs", "torcs_car_files", "CARS_IN_PACKAGE", "HELD_OUT_CARS"]
 
 CARS_IN_PACKAGE = "usr/share/games/torcs/cars"
-INSTALLED = Path("/") / CARS_IN_PACKAGE
 #: The cars held out from the training of the shipped model (``orbitnet/models/default.pt``):
 #: the four that ``../shared/data/torcs-cars`` carries for tests, and p406, a road car.
 HELD_OUT_CARS = ("155-DTM", "acura-nsx-sz", "baja-bug", "car1-trb1", "p406")
@@ -74,37 +72,7 @@ def extract_torcs(dest: str | os.PathLike, deb: str | os.PathLike | None = None,
         When ``dest`` cannot be created or written (checked before any download), or when no
         source works, with the command's error output.
     """
-    dest = Path(dest)
-    try:  # before any download: a destination that cannot be made fails at once
-        dest.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RuntimeError(f"cannot create the destination {os.fspath(dest)}: {e.strerror}") from None
-    if not os.access(dest, os.W_OK | os.X_OK):
-        raise RuntimeError(f"the destination {os.fspath(dest)} is not writable")
-    if deb is None and INSTALLED.is_dir():
-        return _copy_cars(INSTALLED, dest, test)
-    with tempfile.TemporaryDirectory(prefix="orbitnet-torcs-") as tmp:
-        if deb is None:
-            if shutil.which("apt-get") is None:
-                raise RuntimeError("apt-get is not available: download torcs-data_*.deb elsewhere and pass --deb")
-            if verbose:
-                print("downloading torcs-data with apt-get (about 330 MB) ...", flush=True)
-            run = subprocess.run(["apt-get", "download", "torcs-data"], cwd=tmp, capture_output=True, text=True)
-            debs = glob.glob(os.path.join(tmp, "torcs-data_*.deb"))
-            if run.returncode != 0 or not debs:
-                raise RuntimeError("apt-get download torcs-data failed (run 'apt-get update' first?):\n"
-                                   + (run.stderr or run.stdout).strip())
-            deb = debs[0]
-        deb = Path(deb)
-        if not deb.is_file():
-            raise RuntimeError(f"{deb}: no such file")
-        if shutil.which("dpkg") is None:
-            raise RuntimeError("dpkg is needed to unpack the .deb")
-        unpacked = Path(tmp) / "x"
-        run = subprocess.run(["dpkg", "-x", str(deb), str(unpacked)], capture_output=True, text=True)
-        if run.returncode != 0:
-            raise RuntimeError(f"dpkg -x {deb} failed:\n{run.stderr.strip()}")
-        cars = unpacked / CARS_IN_PACKAGE
-        if not cars.is_dir():
-            raise RuntimeError(f"{deb} has no {CARS_IN_PACKAGE}: is it torcs-data?")
+    dest = check_destination(dest)  # before any download: an unusable folder fails at once
+    with package_path("torcs-data", CARS_IN_PACKAGE, deb=deb, verbose=verbose,
+                      size="about 330 MB") as cars:
         return _copy_cars(cars, dest, test)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from orbitnet import torcs
+from orbitnet import debian, torcs
 
 
 def test_copy_all_cars(torcs_dir, tmp_path):
@@ -38,8 +38,8 @@ def test_a_destination_that_cannot_be_made_fails_before_any_download(tmp_path, m
     def no_download(*a, **k):
         raise AssertionError("apt-get must not run when the destination is unusable")
 
-    monkeypatch.setattr(torcs.subprocess, "run", no_download)
-    monkeypatch.setattr(torcs, "INSTALLED", tmp_path / "not-installed")
+    monkeypatch.setattr(debian.subprocess, "run", no_download)
+    monkeypatch.setattr(debian, "ROOT", tmp_path / "not-installed")
     (tmp_path / "plain-file").write_text("x")
     dest = tmp_path / "plain-file" / "cars"  # under a file: mkdir fails (even as root)
     with pytest.raises(RuntimeError, match="cannot create the destination .*plain-file/cars: Not a directory"):
