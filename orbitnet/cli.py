@@ -216,6 +216,20 @@ def _cmd_data_torcs(args) -> int:
     return 0
 
 
+def _cmd_data_trigger(args) -> int:
+    from .trigger import extract_trigger
+
+    try:
+        files = extract_trigger(args.dest, deb=args.deb)
+    except RuntimeError as e:
+        print(f"orbitnet: error: {e}", file=sys.stderr)
+        return 1
+    print(f"{len(files)} Trigger Rally cars in {args.dest}:")
+    for f in files:
+        print(f"  {f}")
+    return 0
+
+
 def _cmd_export(args) -> int:
     from .train import export_model
 
@@ -423,8 +437,10 @@ def _add_train_parser(sub) -> None:
                    help=f"folder for checkpoints, logs and plots (default: {d['out']})")
     g.add_argument("--resume", metavar="RUN_DIR",
                    help="continue the run in RUN_DIR (or from a checkpoint file) exactly where "
-                        "it stopped; --steps, --workers, --real, --stage2-start and the logging "
-                        "periods may change, the rest is the run's")
+                        "it stopped; --steps, --workers, the data folders (--meshes, --dataset, "
+                        "--backgrounds, --real), --shape-jitter, --lr, --stage2-start, the "
+                        "validation options, --device and the logging periods may change (e.g. to "
+                        "fine-tune on new meshes), the rest is the run's")
     g.add_argument("--log-every", type=_non_negative_int, metavar="N",
                    help=f"steps per metrics.csv / TensorBoard row (default: {d['log_every']})")
     g.add_argument("--sample-every", type=_non_negative_int, metavar="N",
@@ -699,6 +715,14 @@ def build_parser() -> argparse.ArgumentParser:
                         "the shipped model: 155-DTM, acura-nsx-sz, baja-bug, car1-trb1, p406) "
                         "in DIR/test and the others in DIR/train")
     t.set_defaults(func=_cmd_data_torcs)
+    t = dsub.add_parser("trigger", help="assemble the 9 rally cars of Debian's trigger-rally-data in DIR",
+                        description="Write each Trigger Rally car (3 body shapes x 3 liveries) as one "
+                                    "textured OBJ with its four wheels in place, DIR/<car>/<car>.obj, "
+                                    "+y up and front -z (the OBJ defaults of orbitnet), from the "
+                                    "installed trigger-rally-data, a given .deb, or 'apt-get download'.")
+    t.add_argument("dest", metavar="DIR")
+    t.add_argument("--deb", help="an already downloaded trigger-rally-data_*.deb")
+    t.set_defaults(func=_cmd_data_trigger)
 
     _add_train_parser(sub)
     _add_pose_parsers(sub)
