@@ -61,7 +61,8 @@ class _Obj:
     v: np.ndarray            # (n, 3)
     vt: list[str]            # kept as text: texture coordinates are not transformed
     vn: np.ndarray           # (m, 3)
-    body: list[tuple[str, list[list[int | None]] | str]]  # ("usemtl", name) / ("s", arg) / ("f", corners)
+    body: list[tuple[str, object]]  # ("f", [[v, vt, vn], ...]) with 1-based indices or None,
+                                    # ("usemtl", name), ("s", group), in file order
 
 
 def _parse_obj(text: str, name: str) -> _Obj:
@@ -97,6 +98,11 @@ def _parse_obj(text: str, name: str) -> _Obj:
             raise ValueError(f"{name}: line {lineno}: cannot read {line.strip()!r} ({e})") from None
     if not v:
         raise ValueError(f"{name}: no vertices")
+    for key, corners in body:
+        if key == "f" and any(r is not None and not 1 <= r <= n for refs in corners
+                              for r, n in zip(refs, (len(v), len(vt), len(vn)))):
+            raise ValueError(f"{name}: a face refers to a vertex, texture coordinate or normal "
+                             f"that the file does not have")
     return _Obj(np.asarray(v, float), vt, np.asarray(vn, float).reshape(-1, 3), body)
 
 
@@ -220,7 +226,8 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
     mtl_path = dest / f"{name}.mtl"
     mtl_path.write_text(_mtl_rename(body_mtl, "body") + _mtl_rename(wheel_mtl, "wheel"))
     with open(obj_path, "w") as f:
-        f.write(f"# {name} from Trigger Rally (GPL-2+): body and 4 wheels, +y up, front -z\n")
+        f.write(f"# {name} from Trigger Rally (GPL-2+): body and {len(wheels)} wheels, "
+                "+y up, front -z\n")
         f.write(f"mtllib {mtl_path.name}\n")
         f.writelines(f"v {x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in v)
         f.writelines(f"vt {t}\n" for t in out_vt)
@@ -228,6 +235,8 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
         f.writelines(line + "\n" for line in lines)
     for tex in dict.fromkeys(body_tex + wheel_tex):
         src = folder / tex
+        if Path(tex).is_absolute() or ".." in Path(tex).parts:
+            continue  # only files beside the mesh travel with it
         if src.is_file():
             (dest / tex).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, dest / tex)

@@ -151,6 +151,9 @@ def test_a_bad_obj_line_is_named(tmp_path):
     (folder / "toy_wheel.obj").write_text("v 1 2 x\n")
     with pytest.raises(ValueError, match=r"toy_wheel.obj: line 1: cannot read 'v 1 2 x'"):
         trigger.assemble_vehicle(folder, tmp_path / "out")
+    (folder / "toy_wheel.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n")
+    with pytest.raises(ValueError, match=r"toy_wheel.obj: a face refers to a vertex"):
+        trigger.assemble_vehicle(folder, tmp_path / "out")
 
 
 def _data_zip(path: Path, tmp_path: Path, broken: bool = True) -> Path:
