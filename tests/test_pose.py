@@ -304,6 +304,22 @@ def test_no_shipped_model_is_a_clear_error(tmp_path, monkeypatch):
         PoseEstimator.from_checkpoint(tmp_path / "missing.pt")
 
 
+def test_the_shipped_model_finds_pose_differences_of_held_out_cars_far_above_chance(torcs_dir):
+    # A guard against shipping a broken model: the four TORCS cars in ../shared were held out
+    # from its training. 4 cars x 2 elevations x 12 views on photographs, 528 pairs, seeded.
+    # Chance is 2.8% acc-36, 17% within 30 degrees and a 90-degree median; the shipped model
+    # gives about 32%, 69% and 9 degrees (README, "The shipped model", on the full protocol).
+    from orbitnet.data import BackgroundPool
+    from orbitnet.evaluate import evaluate_meshes
+
+    cars = [torcs_dir / name / f"{name}.acc" for name in ("155-DTM", "acura-nsx-sz", "baja-bug", "car1-trb1")]
+    result = evaluate_meshes(PoseEstimator.from_checkpoint(), cars, elevations=[10, 30], views=12,
+                             backgrounds=BackgroundPool(None), seed=0)
+    rel = result.reports["relative"]["fourier"]
+    assert rel["n"] == 4 * 2 * 66
+    assert rel["accuracy_36"] > 0.2 and rel["within_30"] > 0.5 and rel["median_error"] < 20, rel
+
+
 def test_checkpoint_round_trips(tmp_path):
     model = tiny_model(3)
     x = torch.rand(2, 3, 32, 32)
