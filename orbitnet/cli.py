@@ -719,8 +719,10 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Write each Trigger Rally car (3 body shapes x 3 liveries) as one "
                                     "textured OBJ with its four wheels in place, DIR/<car>/<car>.obj, "
                                     "+y up and front -z (the OBJ defaults of orbitnet), from the "
-                                    "installed trigger-rally-data, a given .deb, or 'apt-get download'.")
-    t.add_argument("dest", metavar="DIR")
+                                    "installed trigger-rally-data, a given .deb, or 'apt-get download' "
+                                    "(about 120 MB).",
+                        epilog="example: orbitnet data trigger rally/ && orbitnet eval --meshes rally/")
+    t.add_argument("dest", metavar="DIR", help="folder to write the cars to (created if missing)")
     t.add_argument("--deb", help="an already downloaded trigger-rally-data_*.deb")
     t.set_defaults(func=_cmd_data_trigger)
 
