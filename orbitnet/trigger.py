@@ -20,6 +20,8 @@ How the XML is read (checked on renders of all nine, see ``docs/images/trigger_c
   bodies, so it is not used.
 - The wheel OBJ's axle is its x axis. Wheels on the left (x < 0) are turned 180 degrees about
   the vertical, so that both sides show the same face outwards.
+- Only the first ``<part>`` is assembled, and ``<part orientation>`` is not applied: every car
+  of the game has one part with no rotation. Anything else warns.
 """
 from __future__ import annotations
 
@@ -73,6 +75,8 @@ def _parse_obj(text: str, name: str) -> _Obj:
             continue
         key, args = parts[0], parts[1:]
         try:
+            if key in ("v", "vn") and len(args) < 3:
+                raise ValueError("3 numbers expected")
             if key == "v":
                 v.append([float(a) for a in args[:3]])
             elif key == "vt":
@@ -116,9 +120,22 @@ def _floats(text: str | None, n: int, what: str) -> list[float]:
     return values
 
 
+def _statements(text: str, keyword: str) -> list[str]:
+    """The arguments of every ``keyword ARG`` line of an OBJ or MTL text (ARG not empty)."""
+    found = []
+    for line in text.splitlines():
+        parts = line.strip().split(None, 1)
+        if len(parts) == 2 and parts[0] == keyword:
+            found.append(parts[1].strip())
+    return found
+
+
 def _mtl_rename(text: str, prefix: str) -> str:
-    return "\n".join(f"newmtl {prefix}{line.split(None, 1)[1].strip()}"
-                     if line.startswith("newmtl ") else line for line in text.splitlines()) + "\n"
+    out = []
+    for line in text.splitlines():
+        parts = line.strip().split(None, 1)
+        out.append(f"newmtl {prefix}{parts[1].strip()}" if len(parts) == 2 and parts[0] == "newmtl" else line)
+    return "\n".join(out) + "\n"
 
 
 def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path:
@@ -137,6 +154,16 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
         raise ValueError(f"{xml_path}: cannot read the vehicle file ({e})") from None
     part = root.find("part")
     gen = root.find("genparams")
+    if len(root.findall("part")) > 1:
+        warnings.warn(f"{xml_path}: only the first <part> is assembled", stacklevel=2)
+    if part is not None and part.get("orientation") not in (None, "1.0, 0.0, 0.0, 0.0", "1, 0, 0, 0"):
+        try:
+            q = _floats(part.get("orientation"), 4, f"{xml_path}: <part orientation>")
+        except ValueError:
+            q = None
+        if q is None or not np.allclose(np.abs(q), [1, 0, 0, 0]):
+            warnings.warn(f"{xml_path}: <part orientation> {part.get('orientation')!r} is not "
+                          "applied (all of the game's cars have none)", stacklevel=2)
     if part is None or gen is None or not part.get("model") or not gen.get("wheelmodel"):
         raise ValueError(f"{xml_path}: no <part model=...> or <genparams wheelmodel=...>")
     try:
@@ -158,17 +185,19 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
     def read(file_name: str) -> tuple[_Obj, str, list[str]]:
         path = folder / file_name
         try:
-            obj_text = path.read_text(errors="replace")
+            obj_text = path.read_text(encoding="latin-1")  # any bytes; names kept as they are
         except OSError as e:
             raise ValueError(f"{path}: cannot read ({e.strerror})") from None
         mtl_text = ""
-        for line in obj_text.splitlines():
-            if line.startswith("mtllib "):
-                mtl = folder / line.split(None, 1)[1].strip()
-                if mtl.is_file():
-                    mtl_text += mtl.read_text(errors="replace")
-        textures = [line.split(None, 1)[1].strip() for line in mtl_text.splitlines()
-                    if line.strip().startswith("map_Kd ")]
+        for lib in _statements(obj_text, "mtllib"):
+            mtl = folder / lib
+            if mtl.is_file():
+                mtl_text += mtl.read_text(encoding="latin-1") + "\n"
+            else:
+                warnings.warn(f"{path}: its material file {lib} is missing; the part gets a "
+                              "plain default colour", stacklevel=4)
+        # "map_Kd [-options ...] FILE": the file is the last word.
+        textures = [arg.split()[-1] for arg in _statements(mtl_text, "map_Kd")]
         return _parse_obj(obj_text, str(path)), mtl_text, textures
 
     body, body_mtl, body_tex = read(part.get("model"))
@@ -176,7 +205,7 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
     # The wheel's radius in its own units: its extent across the axle (x).
     half = 0.5 * (wheel.v.max(0) - wheel.v.min(0))
     wheel_radius = float(max(half[1], half[2]))
-    if wheel_radius <= 0:
+    if not (math.isfinite(wheel_radius) and wheel_radius > 0):
         raise ValueError(f"{folder / gen.get('wheelmodel')}: the wheel has no extent")
     wheel_centre = 0.5 * (wheel.v.max(0) + wheel.v.min(0))
 
@@ -185,8 +214,7 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
     counts = [0, 0, 0]  # vertices, texture coordinates, normals written so far
 
     def materials(mtl_text: str) -> list[str]:
-        return [line.split(None, 1)[1].strip() for line in mtl_text.splitlines()
-                if line.startswith("newmtl ")]
+        return _statements(mtl_text, "newmtl")
 
     def add(obj: _Obj, rotation: np.ndarray, offset: np.ndarray, s: float, mtl_prefix: str,
             names: list[str]) -> None:
@@ -224,8 +252,9 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
 
     obj_path = dest / f"{name}.obj"
     mtl_path = dest / f"{name}.mtl"
-    mtl_path.write_text(_mtl_rename(body_mtl, "body") + _mtl_rename(wheel_mtl, "wheel"))
-    with open(obj_path, "w") as f:
+    mtl_path.write_text(_mtl_rename(body_mtl, "body") + _mtl_rename(wheel_mtl, "wheel"),
+                        encoding="latin-1")
+    with open(obj_path, "w", encoding="latin-1") as f:
         f.write(f"# {name} from Trigger Rally (GPL-2+): body and {len(wheels)} wheels, "
                 "+y up, front -z\n")
         f.write(f"mtllib {mtl_path.name}\n")
@@ -251,7 +280,8 @@ def _assemble_all(zip_path: Path, dest: Path) -> list[Path]:
     with archive, tempfile.TemporaryDirectory(prefix="orbitnet-trigger-") as tmp:
         members = [n for n in archive.namelist() if n.startswith("vehicles/") and not n.endswith("/")]
         vehicles = sorted({n.split("/")[1] for n in members
-                           if n.count("/") == 2 and n.endswith(".vehicle")})
+                           if n.count("/") == 2 and n.split("/")[1] not in ("", ".", "..")
+                           and n == "vehicles/{0}/{0}.vehicle".format(n.split("/")[1])})
         if not vehicles:
             raise RuntimeError(f"{zip_path} has no vehicles/<name>/<name>.vehicle: "
                                "is it Trigger Rally's data.zip?")
@@ -262,7 +292,7 @@ def _assemble_all(zip_path: Path, dest: Path) -> list[Path]:
                 for member in mine:  # ZipFile.extract keeps names inside tmp (no ../ escapes)
                     archive.extract(member, tmp)
                 files.append(assemble_vehicle(Path(tmp) / "vehicles" / name, dest / name))
-            except (ValueError, OSError, zipfile.BadZipFile) as e:
+            except (ValueError, IndexError, OSError, zipfile.BadZipFile) as e:
                 warnings.warn(f"skipping vehicle {name}: {e}", stacklevel=3)
         if not files:
             raise RuntimeError(f"none of the {len(vehicles)} vehicles in {zip_path} could be assembled")

@@ -23,11 +23,14 @@ PAINT = encode_png(np.full((2, 2, 3), (200, 30, 30), np.uint8))
 WHEELS = [(0.6, 1.2, -0.1), (-0.6, 1.2, -0.1), (0.6, -1.0, -0.1), (-0.6, -1.0, -0.1)]
 
 
-def _box(lo, hi, material: str, base: int) -> list[str]:
-    """OBJ lines of an axis-aligned box, faces as v/vt/vn with indices from `base` on."""
+def _box(lo, hi, material: str, base: int, normal: str = "0 0 1") -> list[str]:
+    """OBJ lines of an axis-aligned box, faces as v/vt/vn with indices from `base` on.
+
+    One texture coordinate and one normal per box (enough to check how they are carried).
+    """
     (x0, y0, z0), (x1, y1, z1) = lo, hi
     corners = [(x, y, z) for z in (z0, z1) for y in (y0, y1) for x in (x0, x1)]
-    lines = [f"v {x} {y} {z}" for x, y, z in corners] + ["vt 0 0", "vn 0 0 1", f"usemtl {material}"]
+    lines = [f"v {x} {y} {z}" for x, y, z in corners] + ["vt 0 0", f"vn {normal}", f"usemtl {material}"]
     quads = [(0, 2, 3, 1), (4, 5, 7, 6), (0, 1, 5, 4), (2, 6, 7, 3), (0, 4, 6, 2), (1, 3, 7, 5)]
     for q in quads:
         lines.append("f " + " ".join(f"{base + i + 1}/{base // 8 + 1}/{base // 8 + 1}" for i in q))
@@ -38,8 +41,9 @@ def write_vehicle(folder: Path, name: str = "toy", scale: str = "0.01", wheel_ma
                   xml: str | None = None) -> Path:
     """A box car 160 x 360 x 100 cm with a green block on its front (+y), red body, black tyres.
 
-    The wheel is a box 20 cm wide (x) and 60 cm across (radius 30), with a marker block sticking
-    out on its +x face, so the turn of the left wheels can be seen.
+    The wheel is a box 20 cm wide (x) and 60 cm across (radius 30), with a hub cap sticking out
+    on its +x face and a tread mark inside it towards +y, so that a turn of the left wheels
+    (cap out, mark to the back) can be told from a mirror image (cap out, mark to the front).
     """
     d = folder / name
     d.mkdir(parents=True)
@@ -50,8 +54,9 @@ def write_vehicle(folder: Path, name: str = "toy", scale: str = "0.01", wheel_ma
     (d / f"{name}.mtl").write_text("newmtl paint\nKd 0.8 0.1 0.1\nmap_Kd paint.png\n"
                                    "newmtl light\nKd 0.1 0.9 0.1\n")
     (d / "paint.png").write_bytes(PAINT)
-    wheel = [f"mtllib {name}_wheel.mtl"] + _box((-10, -30, -30), (10, 30, 30), wheel_material, 0)
-    wheel += _box((10, -5, -5), (14, 5, 5), wheel_material, 8)  # the hub cap, on +x
+    wheel = [f"mtllib {name}_wheel.mtl"] + _box((-10, -30, -30), (10, 30, 30), wheel_material, 0, "1 0 0")
+    wheel += _box((10, -5, -5), (14, 5, 5), wheel_material, 8, "1 0 0")  # the hub cap, on +x
+    wheel += _box((-5, 20, -5), (5, 28, 5), wheel_material, 16, "1 0 0")  # the tread mark, +y
     (d / f"{name}_wheel.obj").write_text("\n".join(wheel) + "\n")
     (d / f"{name}_wheel.mtl").write_text("newmtl tyre\nKd 0.05 0.05 0.05\n")
     wheels = "\n".join(f'<wheel pos="{x}, {y}, {z}" radius="0.3" />' for x, y, z in WHEELS)
@@ -67,32 +72,50 @@ def write_vehicle(folder: Path, name: str = "toy", scale: str = "0.01", wheel_ma
 
 
 def read_obj(path: Path) -> tuple[np.ndarray, list[str], list[str]]:
+    v, _, faces, materials = read_obj_all(path)
+    return v, faces, materials
+
+
+def read_obj_all(path: Path):
     lines = path.read_text().splitlines()
     v = np.array([[float(a) for a in l.split()[1:4]] for l in lines if l.startswith("v ")])
-    return v, [l for l in lines if l.startswith("f ")], [l for l in lines if l.startswith("usemtl ")]
+    vn = np.array([[float(a) for a in l.split()[1:4]] for l in lines if l.startswith("vn ")])
+    return v, vn, [l for l in lines if l.startswith("f ")], [l for l in lines if l.startswith("usemtl ")]
 
 
 def test_assembled_vehicle_has_body_and_four_wheels_in_obj_axes(tmp_path):
     out = trigger.assemble_vehicle(write_vehicle(tmp_path / "in"), tmp_path / "out" / "toy")
     assert out == tmp_path / "out" / "toy" / "toy.obj"
-    v, faces, materials = read_obj(out)
-    assert len(v) == 16 + 4 * 16 and len(faces) == 12 + 4 * 12
+    v, vn, faces, materials = read_obj_all(out)
+    assert len(v) == 16 + 4 * 24 and len(faces) == 12 + 4 * 18
     # Body: scaled to metres; game (x, y, z) -> OBJ (x, z, -y): front +y_game is -z, up is +y.
     body = v[:16]
     np.testing.assert_allclose(body.min(0), [-0.8, -0.2, -1.9], atol=1e-6)
     np.testing.assert_allclose(body.max(0), [0.8, 0.8, 1.8], atol=1e-6)
     # Each wheel: centred on its <wheel pos> (metres, body frame), radius 0.3 across the axle.
+    # Normals turn with their part: the body's up (game +z) is OBJ +y.
+    np.testing.assert_allclose(vn[:2], [[0, 1, 0]] * 2, atol=1e-6)
     for i, (x, y, z) in enumerate(WHEELS):
-        w = v[16 + 16 * i: 16 + 16 * (i + 1)]
+        w = v[16 + 24 * i: 16 + 24 * (i + 1)]
         np.testing.assert_allclose(0.5 * (w.min(0) + w.max(0)), [x, z, -y], atol=1e-6)
         tyre = w[:8]
         np.testing.assert_allclose(0.5 * (tyre.max(0) - tyre.min(0)), [0.1, 0.3, 0.3], atol=1e-6)
         # The hub cap faces outwards on both sides: left wheels are turned, not mirrored.
-        cap = w[8:].mean(0)[0]
+        cap = w[8:16].mean(0)[0]
         assert np.sign(cap - x) == np.sign(x), (i, cap, x)
+        # Turned, not mirrored: the tread mark goes to the back (OBJ +z) on the left wheels.
+        mark = w[16:].mean(0)[2] - (-y)
+        assert np.sign(mark) == (1 if x < 0 else -1), (i, mark)
+        # The wheel's axle normal points outwards on both sides.
+        np.testing.assert_allclose(vn[2 + 3 * i: 5 + 3 * i], [[np.sign(x), 0, 0]] * 3, atol=1e-6)
     # Every face index points at an existing vertex; materials are prefixed per part.
-    refs = [int(c.split("/")[0]) for f in faces for c in f.split()[1:]]
-    assert min(refs) == 1 and max(refs) == len(v)
+    corners = [[int(i) for i in c.split("/")] for f in faces for c in f.split()[1:]]
+    for k, count in enumerate((len(v), 2 + 4 * 3, len(vn))):  # vertices, texture coords, normals
+        refs = [c[k] for c in corners]
+        assert min(refs) == 1 and max(refs) == count, k
+    # Each wheel's faces use that wheel's own texture coordinates and normals.
+    wheel_faces = [f for f in faces[12:]]
+    assert {int(c.split("/")[2]) for c in wheel_faces[-18:][0].split()[1:]} == {len(vn) - 2}
     assert materials[:2] == ["usemtl bodypaint", "usemtl bodylight"] and set(materials[2:]) == {"usemtl wheeltyre"}
     mtl = (out.parent / "toy.mtl").read_text()
     assert "newmtl bodypaint" in mtl and "newmtl wheeltyre" in mtl
@@ -146,10 +169,42 @@ def test_bad_vehicle_files_name_the_file_and_the_reason(tmp_path, xml, reason):
     assert reason in str(e.value)
 
 
+def test_negative_obj_indices_give_the_same_car(tmp_path):
+    folder = write_vehicle(tmp_path / "in")
+    positive = trigger.assemble_vehicle(folder, tmp_path / "pos").read_text()
+    wheel = folder / "toy_wheel.obj"
+    lines, seen = [], 0  # rewrite the wheel's faces relative to the end of each list
+    for line in wheel.read_text().splitlines():
+        if line.startswith("v "):
+            seen += 1
+        if line.startswith("f "):
+            box = (seen - 1) // 8 + 1  # each box's one vt and vn
+            line = "f " + " ".join(f"{int(c.split('/')[0]) - seen - 1}/{box - (seen // 8) - 1}/{box - (seen // 8) - 1}"
+                                   for c in line.split()[1:])
+        lines.append(line)
+    wheel.write_text("\n".join(lines) + "\n")
+    assert "f -" in wheel.read_text()
+    assert trigger.assemble_vehicle(folder, tmp_path / "neg").read_text() == positive
+
+
+def test_missing_material_file_warns_and_outside_textures_stay_behind(tmp_path):
+    folder = write_vehicle(tmp_path / "in")
+    (folder / "toy_wheel.mtl").unlink()
+    with (folder / "toy.mtl").open("a") as f:
+        f.write("newmtl stolen\nmap_Kd ../outside.png\n")
+    (tmp_path / "in" / "outside.png").write_bytes(PAINT)
+    with pytest.warns(UserWarning, match=r"toy_wheel.obj: its material file toy_wheel.mtl is missing"):
+        out = trigger.assemble_vehicle(folder, tmp_path / "out" / "toy")
+    assert out.is_file() and not (tmp_path / "out" / "outside.png").exists()
+
+
 def test_a_bad_obj_line_is_named(tmp_path):
     folder = write_vehicle(tmp_path)
     (folder / "toy_wheel.obj").write_text("v 1 2 x\n")
     with pytest.raises(ValueError, match=r"toy_wheel.obj: line 1: cannot read 'v 1 2 x'"):
+        trigger.assemble_vehicle(folder, tmp_path / "out")
+    (folder / "toy_wheel.obj").write_text("v 1 2\n")
+    with pytest.raises(ValueError, match=r"toy_wheel.obj: line 1: .*3 numbers expected"):
         trigger.assemble_vehicle(folder, tmp_path / "out")
     (folder / "toy_wheel.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n")
     with pytest.raises(ValueError, match=r"toy_wheel.obj: a face refers to a vertex"):
@@ -161,6 +216,8 @@ def _data_zip(path: Path, tmp_path: Path, broken: bool = True) -> Path:
     write_vehicle(src, "toy")
     if broken:
         write_vehicle(src, "wreck", xml="<vehicle>")
+        (src / "stray").mkdir()  # a .vehicle not named after its folder is not a vehicle
+        (src / "stray" / "other.vehicle").write_text("<vehicle>")
     with zipfile.ZipFile(path, "w") as z:
         for f in sorted(src.parent.rglob("*")):
             if f.is_file():
