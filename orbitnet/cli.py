@@ -198,6 +198,19 @@ def _demo_pose(out: Path, r) -> int:
     return 0
 
 
+def _extract_and_list(label: str, dest: str, extract) -> int:
+    """Run ``extract()`` (an ``orbitnet data`` fetcher) and list the mesh files it wrote."""
+    try:
+        files = extract()
+    except RuntimeError as e:
+        print(f"orbitnet: error: {e}", file=sys.stderr)
+        return 1
+    print(f"{len(files)} {label} in {dest}:")
+    for f in files:
+        print(f"  {f}")
+    return 0
+
+
 def _cmd_data_torcs(args) -> int:
     from .torcs import HELD_OUT_CARS, extract_torcs
 
@@ -205,29 +218,15 @@ def _cmd_data_torcs(args) -> int:
     if args.split is not None:
         test = HELD_OUT_CARS if args.split == "default" else tuple(
             n.strip() for n in args.split.split(",") if n.strip())
-    try:
-        files = extract_torcs(args.dest, deb=args.deb, test=test)
-    except RuntimeError as e:
-        print(f"orbitnet: error: {e}", file=sys.stderr)
-        return 1
-    print(f"{len(files)} TORCS cars in {args.dest}:")
-    for f in files:
-        print(f"  {f}")
-    return 0
+    return _extract_and_list("TORCS cars", args.dest,
+                             lambda: extract_torcs(args.dest, deb=args.deb, test=test))
 
 
 def _cmd_data_trigger(args) -> int:
     from .trigger import extract_trigger
 
-    try:
-        files = extract_trigger(args.dest, deb=args.deb)
-    except RuntimeError as e:
-        print(f"orbitnet: error: {e}", file=sys.stderr)
-        return 1
-    print(f"{len(files)} Trigger Rally cars in {args.dest}:")
-    for f in files:
-        print(f"  {f}")
-    return 0
+    return _extract_and_list("Trigger Rally cars", args.dest,
+                             lambda: extract_trigger(args.dest, deb=args.deb))
 
 
 def _cmd_export(args) -> int:
