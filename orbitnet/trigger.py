@@ -32,6 +32,7 @@ import tempfile
 import warnings
 import xml.etree.ElementTree as ET
 import zipfile
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -156,7 +157,7 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
     gen = root.find("genparams")
     if len(root.findall("part")) > 1:
         warnings.warn(f"{xml_path}: only the first <part> is assembled", stacklevel=2)
-    if part is not None and part.get("orientation") not in (None, "1.0, 0.0, 0.0, 0.0", "1, 0, 0, 0"):
+    if part is not None and part.get("orientation") is not None:
         try:
             q = _floats(part.get("orientation"), 4, f"{xml_path}: <part orientation>")
         except ValueError:
@@ -213,9 +214,6 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
     out_v, out_vn, out_vt, lines = [], [], [], []
     counts = [0, 0, 0]  # vertices, texture coordinates, normals written so far
 
-    def materials(mtl_text: str) -> list[str]:
-        return _statements(mtl_text, "newmtl")
-
     def add(obj: _Obj, rotation: np.ndarray, offset: np.ndarray, s: float, mtl_prefix: str,
             names: list[str]) -> None:
         base = tuple(counts)
@@ -241,14 +239,14 @@ def assemble_vehicle(folder: str | os.PathLike, dest: str | os.PathLike) -> Path
         counts[1] += len(obj.vt)
         counts[2] += len(obj.vn)
 
-    add(body, np.eye(3), np.zeros(3), scale, "body", materials(body_mtl))
+    add(body, np.eye(3), np.zeros(3), scale, "body", _statements(body_mtl, "newmtl"))
     turn = np.diag([-1.0, -1.0, 1.0])  # 180 degrees about the vertical
+    centred = dataclasses.replace(wheel, v=wheel.v - wheel_centre)
+    wheel_names = _statements(wheel_mtl, "newmtl")
     for pos, radius in wheels:
         rotation = turn if pos[0] < 0 else np.eye(3)
-        add(_Obj(wheel.v - wheel_centre, wheel.vt, wheel.vn, wheel.body),
-            rotation, pos, radius / wheel_radius, "wheel", materials(wheel_mtl))
-    v = np.concatenate(out_v)
-    vn = np.concatenate(out_vn) if out_vn else np.zeros((0, 3))
+        add(centred, rotation, pos, radius / wheel_radius, "wheel", wheel_names)
+    v, vn = np.concatenate(out_v), np.concatenate(out_vn)
 
     obj_path = dest / f"{name}.obj"
     mtl_path = dest / f"{name}.mtl"
