@@ -771,6 +771,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("orbitnet: interrupted", file=sys.stderr)
         return 130
+    except RuntimeError as e:
+        # A TrainingError can only come from orbitnet.train once imported (torch is heavy;
+        # the commands that do not train never import it).
+        train = sys.modules.get(f"{__package__}.train")
+        if train is None or not isinstance(e, train.TrainingError):
+            raise
+        print(f"orbitnet: error: {e}", file=sys.stderr)
+        return 1
     finally:
         warnings.showwarning = _previous_showwarning
 

@@ -494,6 +494,38 @@ def make_real_data(config: TrainConfig, model_config: OrbitNetConfig,
                              world_size=dist.world_size)
 
 
+class TrainingError(RuntimeError):
+    """Training stopped on an error: the message says why and where the last saved state is."""
+
+
+def _worker_message(e: BaseException) -> str:
+    """The one-line message of an exception, without the worker traceback that torch's
+    DataLoader puts in front of errors raised in a worker process."""
+    name, text = type(e).__name__, str(e)
+    if "Original Traceback" in text:
+        last = [ln for ln in text.strip().splitlines() if ln.strip()][-1]  # "module.Type: message"
+        head, sep, rest = last.partition(": ")
+        if sep and head.replace(".", "").replace("_", "").isalnum():
+            name, text = head.rsplit(".", 1)[-1], rest
+        else:
+            text = last
+    # Errors about the input already name the file and the reason.
+    return text if name in ("ValueError", "RenderError") else f"{name}: {text}"
+
+
+def _close_batches(batches) -> None:
+    """Stop a DataLoader iterator's worker processes now.
+
+    Dropping the iterator is not enough after an error: the exception's traceback keeps it
+    alive, the interpreter's exit handler then terminates the workers with SIGTERM, which they
+    ignore (:func:`_worker_init`), and waits for them forever. ``_shutdown_workers`` tells them
+    to finish instead (a private method of torch's multi-process iterator; absent elsewhere).
+    """
+    shutdown = getattr(batches, "_shutdown_workers", None)
+    if shutdown is not None:
+        shutdown()
+
+
 def _worker_init(inner, worker_id: int) -> None:
     # Ctrl-C in a terminal reaches the whole process group, and so does a SIGTERM from a job
     # scheduler or `pkill -f`: the workers leave both to the trainer, which stops after the current
@@ -1072,13 +1104,16 @@ class Trainer:
                             break
                         t0 = time.perf_counter()
                         stage = cfg.stage_at(self.step)
-                        batch = next(batches).to(self.device, non_blocking=pin)
-                        real = None
-                        if stage == 2 and self.real_data is not None:
-                            if real_batches is None:
-                                real_batches = _batches(self.real_data, min(cfg.workers, 1),
-                                                        pin, stream_seed + 1)
-                            real = next(real_batches).to(self.device, non_blocking=pin)
+                        try:
+                            batch = next(batches).to(self.device, non_blocking=pin)
+                            real = None
+                            if stage == 2 and self.real_data is not None:
+                                if real_batches is None:
+                                    real_batches = _batches(self.real_data, min(cfg.workers, 1),
+                                                            pin, stream_seed + 1)
+                                real = next(real_batches).to(self.device, non_blocking=pin)
+                        except Exception as e:  # a bad file, a broken worker: keep what was trained
+                            raise self._data_error(e, meter) from e
                         data_s = time.perf_counter() - t0
                         terms, out = self._train_step(batch, real, stage)
                         meter.add(terms, data_s)
@@ -1124,16 +1159,21 @@ class Trainer:
                 self._tb.close()
                 self._tb = None
             self._stop_validation_job()
-            del batches, real_batches  # shuts DataLoader workers down
+            for it in (batches, real_batches):
+                _close_batches(it)
+            del batches, real_batches
 
     def _train_step(self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
                     ) -> Tuple[Dict[str, float], OrbitNetOutput]:
         self.optimizer.zero_grad(set_to_none=True)
         total, terms, out = self.objective(batch, real, stage)
         if not math.isfinite(terms["total"]):
-            raise FloatingPointError(
-                f"the loss is not finite at step {self.step + 1} ({terms}); the last good "
-                f"state is in {os.fspath(self.run_dir / 'last.pt')}")
+            last = self.run_dir / "last.pt"
+            where = (f"the last saved state is in {os.fspath(last)} (--resume it with a lower --lr)"
+                     if self.dist.is_main and last.is_file() else "no checkpoint was written yet")
+            values = ", ".join(f"{k} {v:.4g}" for k, v in terms.items())
+            raise TrainingError(f"the loss is not finite at step {self.step + 1} ({values}): the "
+                                f"run diverged, often from a learning rate too high; {where}")
         total.backward()
         self._updating = True
         self.optimizer.step()
@@ -1144,6 +1184,21 @@ class Trainer:
         self.batches_read["real_data"] += real is not None
         self._updating = False
         return terms, out
+
+    def _data_error(self, e: Exception, meter: "_Meter") -> TrainingError:
+        """A :class:`TrainingError` for a failure to read a batch, after saving the state: the
+        model has not seen the batch, so everything trained so far is kept for ``--resume``."""
+        what = _worker_message(e)
+        saved = ""
+        if self.step > 0 and not self.dist.enabled:  # other ranks would wait in a collective
+            try:
+                if meter.steps:
+                    self._log(meter, self.config.stage_at(self.step - 1), collective=False)
+                path = self.save_checkpoint(periodic=False, gather=False)
+                saved = f"; the state at step {self.step} is saved in {os.fspath(path)} (fix the data and --resume)"
+            except Exception as save_error:  # report the data error, not this one
+                saved = f"; saving a checkpoint failed too: {_worker_message(save_error)}"
+        return TrainingError(f"reading training data failed before step {self.step + 1}: {what}{saved}")
 
     def _agree_to_stop(self, mine: bool) -> bool:
         """Whether any rank was asked to stop (all ranks stop at the same step)."""

@@ -20,7 +20,7 @@ import torch
 
 from _tiny_data import TinyOrbitData, TinyRealPairs, tiny_model_config
 from orbitnet import cli
-from orbitnet.train import (CHECKPOINT_FORMAT, TrainConfig, Trainer, load_checkpoint,
+from orbitnet.train import (CHECKPOINT_FORMAT, TrainConfig, Trainer, TrainingError, load_checkpoint,
                             save_checkpoint_atomic)
 
 HERE = Path(__file__).resolve().parent
@@ -405,6 +405,74 @@ def test_sigterm_to_the_whole_process_group_with_workers_saves_cleanly(tmp_path)
     assert "Traceback" not in err
     steps = len((run / "metrics.csv").read_text().splitlines()) - 1
     assert load_checkpoint(run)["step"] == steps >= 2
+
+
+def test_a_data_error_keeps_what_was_trained_and_resumes(tmp_path):
+    def fail():
+        raise ValueError("photo.png: cannot read image: truncated")
+
+    t = make_trainer(tmp_path, steps=8, data=Interrupting(TinyOrbitData(batch_size=B), 3, fail))
+    with pytest.raises(TrainingError, match=r"reading training data failed before step 4: photo\.png: "
+                                            r"cannot read image: truncated; the state at step 3 is saved in "
+                                            r".*last\.pt \(fix the data and --resume\)"):
+        t.fit()
+    assert load_checkpoint(tmp_path)["step"] == 3
+    assert len((tmp_path / "metrics.csv").read_text().splitlines()) == 1 + 3
+    resumed = Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B))
+    assert resumed.fit().step == 8
+
+
+def test_a_data_error_before_the_first_step_writes_no_checkpoint(tmp_path):
+    def fail():
+        raise OSError("disk gone")
+
+    t = make_trainer(tmp_path, steps=4, data=Interrupting(TinyOrbitData(batch_size=B), 0, fail))
+    with pytest.raises(TrainingError, match=r"before step 1: OSError: disk gone$"):
+        t.fit()
+    assert not (tmp_path / "last.pt").exists()
+
+
+class NaNInputs:
+    """A source whose inputs are NaN from batch ``after`` on."""
+
+    def __init__(self, after):
+        self.source, self.after = TinyOrbitData(batch_size=B), after
+
+    def __iter__(self):
+        for i, batch in enumerate(self.source):
+            if i >= self.after:
+                batch.x1 = torch.full_like(batch.x1, float("nan"))
+            yield batch
+
+
+@pytest.mark.parametrize("checkpoint_every, where", [
+    (0, "no checkpoint was written yet"),
+    (2, r"the last saved state is in .*last\.pt \(--resume it with a lower --lr\)"),
+])
+def test_a_diverging_loss_says_where_the_last_good_state_is(tmp_path, checkpoint_every, where):
+    t = make_trainer(tmp_path, steps=6, checkpoint_every=checkpoint_every, data=NaNInputs(3))
+    with pytest.raises(TrainingError, match=r"the loss is not finite at step 4 \(recon nan.*total nan\): the run "
+                                            r"diverged.*; " + where):
+        t.fit()
+    assert (tmp_path / "last.pt").exists() == bool(checkpoint_every)
+
+
+def test_a_data_error_in_a_worker_ends_the_command_with_one_line(tmp_path):
+    """With DataLoader workers, an error in a worker used to leave the command hanging at exit
+    (its workers ignore SIGTERM, and the traceback kept the loader alive)."""
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "a.obj").write_text("not a mesh\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "orbitnet", "train", "--live-render", "--meshes", os.fspath(broken),
+         "--steps", "2", "--workers", "2", "--no-progress", "--no-plots", "--no-tensorboard",
+         "--out", os.fspath(tmp_path / "run")],
+        capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("orbitnet: error:")]
+    assert errors == ["orbitnet: error: reading training data failed before step 1: every mesh failed "
+                      "to load; see the warnings above"], proc.stderr
 
 
 # ---- configuration and CLI errors -----------------------------------------------------------
