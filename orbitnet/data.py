@@ -47,26 +47,58 @@ MESH_SUFFIXES = {".obj", ".gltf", ".glb", ".ac", ".acc", ".ac3d", ".ply", ".fbx"
                  ".off", ".blend", ".x", ".lwo", ".ms3d", ".b3d", ".3mf"}
 
 
-def read_rgb(path: str | os.PathLike) -> np.ndarray:
-    """An image file as uint8 (H, W, 3): grey expanded, alpha dropped, other depths rescaled.
+def read_image(path: str | os.PathLike, premultiply: bool = True) -> np.ndarray:
+    """An image file as uint8 (H, W, 3), or (H, W, 4) when it has an alpha channel.
+
+    Grey is expanded to RGB, 16-bit and float images are rescaled to 8 bits, and the EXIF
+    orientation of photographs is applied (a camera's upside-down JPEG is read upright, as
+    every viewer shows it). Files hold straight alpha (as PNG requires); with ``premultiply``
+    (default) RGB is multiplied by alpha, as the renderer's images are.
 
     Raises
     ------
     ValueError
-        When the file cannot be read, naming it.
+        When the file is missing or cannot be decoded, naming it and the reason.
     """
-    from skimage.io import imread
+    import io
 
+    from PIL import Image, ImageOps, UnidentifiedImageError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"{p}: no such image file" + (" (it is a directory)" if p.is_dir() else ""))
     try:
-        img = np.asarray(imread(path))
-    except Exception as e:  # any decoder failure: say which file
-        raise ValueError(f"{path}: cannot read image: {e}") from None
+        with Image.open(io.BytesIO(p.read_bytes())) as im:
+            im = ImageOps.exif_transpose(im)
+            if im.mode == "P":
+                im = im.convert("RGBA" if "transparency" in im.info else "RGB")
+            elif im.mode not in ("L", "LA", "RGB", "RGBA", "I", "I;16", "F"):
+                im = im.convert("RGB")
+            img = np.array(im)  # a copy numpy owns (asarray would be read-only)
+    except UnidentifiedImageError:  # PIL's message names a BytesIO, not the file
+        what = "the file is empty" if p.stat().st_size == 0 else "not an image format PIL reads"
+        raise ValueError(f"{p}: cannot read image: {what}") from None
+    except (OSError, ValueError, SyntaxError) as e:  # corrupt or unsupported: name the file
+        raise ValueError(f"{p}: cannot read image: {e}") from None
     if img.ndim == 2:
         img = np.repeat(img[..., None], 3, axis=2)
-    img = img[..., :3]
+    if img.ndim != 3 or img.shape[-1] not in (2, 3, 4):
+        raise ValueError(f"{p}: expected a grey, RGB or RGBA image, got shape {img.shape}")
+    if img.shape[-1] == 2:  # grey + alpha
+        img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
     if img.dtype != np.uint8:
-        img = (np.clip(img.astype(np.float64) / max(1e-12, float(img.max())), 0, 1) * 255 + 0.5).astype(np.uint8)
+        top = 65535.0 if img.dtype == np.uint16 else max(1e-12, float(img.max()))
+        img = (np.clip(img.astype(np.float64) / top, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    if img.shape[-1] == 4 and premultiply:
+        alpha = img[..., 3:].astype(np.uint16)
+        img[..., :3] = ((img[..., :3].astype(np.uint16) * alpha + 127) // 255).astype(np.uint8)
     return img
+
+
+def read_rgb(path: str | os.PathLike) -> np.ndarray:
+    """An image file as uint8 (H, W, 3): :func:`read_image` with any alpha channel dropped."""
+    img = read_image(path, premultiply=False)
+    return np.ascontiguousarray(img[..., :3]) if img.shape[-1] == 4 else img
 
 
 def _batch_rng(seed: int, rank: int, index: int) -> np.random.Generator:
@@ -89,7 +121,8 @@ class BackgroundPool:
     Raises
     ------
     ValueError
-        When the folder does not exist or holds no readable image.
+        When the folder does not exist or holds no image file. Files that cannot be decoded
+        are found as they are drawn, and skipped with a warning.
     """
 
     def __init__(self, directory: str | os.PathLike | None = None, cache: int = 256):
@@ -114,7 +147,10 @@ class BackgroundPool:
         return len(self.paths)
 
     def image(self, i: int) -> np.ndarray:
-        """Photograph ``i`` as uint8 (H, W, 3)."""
+        """Photograph ``i`` as uint8 (H, W, 3).
+
+        Raises ``ValueError`` naming the file when it cannot be read (:meth:`crops` skips such
+        files instead)."""
         if i in self._cache:
             self._cache.move_to_end(i)
             return self._cache[i]
@@ -127,8 +163,24 @@ class BackgroundPool:
             self._cache.popitem(last=False)
         return img
 
+    def _readable(self, rng: np.random.Generator) -> np.ndarray:
+        """A random photograph; an unreadable one is dropped from the pool with a warning (one
+        bad file among thousands must not stop a run hours in), and another one drawn."""
+        while self.paths:
+            i = int(rng.integers(len(self.paths)))
+            try:
+                return self.image(i)
+            except ValueError as e:
+                warnings.warn(f"{e}; skipped ({len(self.paths) - 1} photographs left)", RuntimeWarning,
+                              stacklevel=3)
+                del self.paths[i]
+                self._cache.clear()  # indices after i have moved
+        raise ValueError(f"backgrounds: no readable image in {self.source}")
+
     def crops(self, n: int, size: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` random crops (random photo, scale, position, mirror) resized to size x size.
+
+        Unreadable photographs are skipped with a warning (``ValueError`` once none is left).
 
         Returns
         -------
@@ -136,10 +188,10 @@ class BackgroundPool:
         """
         out = np.empty((n, size, size, 3), np.float32)
         for j in range(n):
-            img = self.image(int(rng.integers(len(self.paths))))
+            img = self._readable(rng)
             h, w = img.shape[:2]
             side = min(h, w)
-            c = int(rng.integers(max(8, min(side, size) // 2), side + 1))
+            c = int(rng.integers(min(side, max(8, min(side, size) // 2)), side + 1))
             y, x = int(rng.integers(h - c + 1)), int(rng.integers(w - c + 1))
             crop = torch.from_numpy(np.ascontiguousarray(img[y:y + c, x:x + c])).permute(2, 0, 1)[None].float()
             crop = F.interpolate(crop, size=(size, size), mode="area" if c >= size else "bilinear",

@@ -51,7 +51,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .data import fit_square
+from .data import fit_square, read_image
 from .model import OrbitNet, OrbitNetConfig, rotation
 
 __all__ = ["DEFAULT_MODEL", "ModelNotFoundError", "CheckpointError", "OrbitComparison",
@@ -338,40 +338,8 @@ def compare_orbits(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> Orb
 # --------------------------------------------------------------------------------------------
 
 def _read_image(path: Union[str, os.PathLike]) -> np.ndarray:
-    """An image file as uint8 (H, W, 3) or premultiplied (H, W, 4)."""
-    import io
-
-    from PIL import Image, UnidentifiedImageError
-
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"{p}: no such image file")
-    try:
-        with Image.open(io.BytesIO(p.read_bytes())) as im:
-            if im.mode == "P":
-                im = im.convert("RGBA" if "transparency" in im.info else "RGB")
-            elif im.mode not in ("L", "LA", "RGB", "RGBA", "I", "I;16", "F"):
-                im = im.convert("RGB")
-            img = np.array(im)  # a copy numpy owns (asarray would be read-only)
-    except UnidentifiedImageError:  # PIL's message names a BytesIO, not the file
-        what = "the file is empty" if p.stat().st_size == 0 else "not an image format PIL reads"
-        raise ValueError(f"{p}: cannot read image: {what}") from None
-    except (OSError, ValueError) as e:  # corrupt or unsupported: name the file
-        raise ValueError(f"{p}: cannot read image: {e}") from None
-    if img.ndim == 2:
-        img = np.repeat(img[..., None], 3, axis=2)
-    if img.ndim != 3 or img.shape[-1] not in (2, 3, 4):
-        raise ValueError(f"{p}: expected a grey, RGB or RGBA image, got shape {img.shape}")
-    if img.shape[-1] == 2:  # grey + alpha
-        img = np.concatenate([np.repeat(img[..., :1], 3, axis=2), img[..., 1:]], axis=2)
-    if img.dtype != np.uint8:
-        top = 65535.0 if img.dtype == np.uint16 else max(1e-12, float(img.max()))
-        img = (np.clip(img.astype(np.float64) / top, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    if img.shape[-1] == 4:  # files hold straight alpha (PNG): premultiply like the renderer
-        alpha = img[..., 3:].astype(np.uint16)
-        img = img.copy()
-        img[..., :3] = ((img[..., :3].astype(np.uint16) * alpha + 127) // 255).astype(np.uint8)
-    return img
+    """An image file as uint8 (H, W, 3) or premultiplied (H, W, 4) (:func:`orbitnet.data.read_image`)."""
+    return read_image(path, premultiply=True)
 
 
 def _channels_last(shape: Tuple[int, ...]) -> bool:

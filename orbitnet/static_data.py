@@ -85,14 +85,16 @@ class StaticOrbitIndex:
             raise ValueError(f"{self.root}: no complete orbit of mesh {mesh!r} at elevation {elevation}") from None
 
     def load_orbit(self, mesh: str, elevation: float) -> np.ndarray:
-        """Decode one orbit: uint8 (K, H, W, 4), RGB premultiplied by alpha like the live renderer."""
-        from skimage.io import imread
+        """Decode one orbit: uint8 (K, H, W, 4), RGB premultiplied by alpha like the live renderer.
 
-        views = [imread(p) for p in self.orbit_paths(mesh, elevation)]
-        for p, v in zip(self.orbit_paths(mesh, elevation), views):
+        Raises ``ValueError`` naming the file when a view is missing, corrupt or of the wrong size."""
+        from .data import read_image
+
+        views = []
+        for p in self.orbit_paths(mesh, elevation):
+            v = read_image(p, premultiply=True)
             if v.shape != (self.size, self.size, 4):
                 raise ValueError(f"{p}: expected a {self.size}x{self.size} RGBA image, got shape {v.shape}")
+            views.append(v)
         orbit = np.stack(views)
-        alpha = orbit[..., 3:].astype(np.uint16)
-        orbit[..., :3] = ((orbit[..., :3].astype(np.uint16) * alpha + 127) // 255).astype(np.uint8)
         return orbit

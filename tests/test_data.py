@@ -258,3 +258,46 @@ def test_mesh_files_and_procedural_cars_together(tmp_path):
 def test_bad_mesh_mixtures(kwargs, message):
     with pytest.raises(ValueError, match=message):
         LiveOrbitData(**kwargs)
+
+
+@pytest.mark.filterwarnings("always::RuntimeWarning")
+def test_background_pool_skips_unreadable_photos_and_reads_odd_ones(tmp_path):
+    from PIL import Image
+
+    Image.new("LA", (40, 30), (200, 255)).save(tmp_path / "grey_alpha.png")  # two channels
+    Image.new("RGB", (5, 3), (10, 20, 30)).save(tmp_path / "tiny.png")  # smaller than a crop
+    (tmp_path / "broken.jpg").write_bytes(b"not a jpeg")
+    pool = BackgroundPool(tmp_path)
+    assert len(pool) == 3
+    with pytest.warns(RuntimeWarning, match=r"broken\.jpg: cannot read image.*skipped \(2 photographs left\)"):
+        crops = pool.crops(40, 16, np.random.default_rng(0))
+    assert len(pool) == 2 and crops.shape == (40, 16, 16, 3)
+    grey = np.isclose(crops, 200, atol=1).all(axis=(1, 2, 3))
+    tiny = np.isclose(crops, [10, 20, 30], atol=1).all(axis=(1, 2, 3))
+    assert grey.any() and tiny.any() and (grey | tiny).all()
+
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "a.png").write_bytes(b"")
+    with pytest.warns(RuntimeWarning, match="a.png: cannot read image: the file is empty"):
+        with pytest.raises(ValueError, match="backgrounds: no readable image in .*bad"):
+            BackgroundPool(bad).crops(1, 16, np.random.default_rng(0))
+
+
+def test_read_image_applies_the_exif_orientation(tmp_path):
+    from PIL import Image
+
+    from orbitnet.data import read_image, read_rgb
+
+    stored = np.zeros((20, 30, 3), np.uint8)
+    stored[:5, :5] = (255, 0, 0)  # red in the stored top-left corner
+    im = Image.fromarray(stored)
+    exif = im.getexif()
+    exif[0x0112] = 3  # Orientation: the camera was upside down; viewers turn it by 180 degrees
+    im.save(tmp_path / "turned.jpg", exif=exif, quality=95)
+    img = read_image(tmp_path / "turned.jpg")
+    assert img.shape == (20, 30, 3)
+    assert img[-2, -2, 0] > 200 and img[1, 1, 0] < 50  # red is now bottom-right, as displayed
+    assert np.array_equal(read_rgb(tmp_path / "turned.jpg"), img)
+    with pytest.raises(ValueError, match="no such image file \\(it is a directory\\)"):
+        read_image(tmp_path)
