@@ -658,6 +658,13 @@ def export_model(run: Union[str, os.PathLike], path: Union[str, os.PathLike],
     if ckpt.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{os.fspath(run)}: not a checkpoint of orbitnet train "
                          f"(format {ckpt.get('format')!r})")
+    out = Path(path)
+    if out.is_dir():
+        raise ValueError(f"{os.fspath(out)}: is a folder; give the model file to write "
+                         f"(e.g. {os.fspath(out / 'model.pt')})")
+    if out.exists() and (out.resolve() == source.resolve() or _is_training_checkpoint(out)):
+        raise ValueError(f"{os.fspath(out)}: will not overwrite a training checkpoint (it holds the "
+                         "optimiser and RNG states that --resume needs); write the model to another file")
     history = ckpt.get("history") or []
     state = {
         "format": MODEL_FORMAT,
@@ -686,9 +693,20 @@ def load_checkpoint(run: Union[str, os.PathLike]) -> Dict[str, Any]:
     except Exception as e:  # torch's unpickler fails on garbage with any error (KeyError, ...)
         raise ValueError(f"{os.fspath(path)!r} is not a readable checkpoint (damaged, truncated "
                          f"or not a torch file): {type(e).__name__}: {e}") from e
+    if isinstance(state, dict) and state.get("format") == MODEL_FORMAT:
+        raise ValueError(f"{os.fspath(path)!r} is a model written by `orbitnet export` (the weights "
+                         "alone): it cannot be resumed; resume the run folder it was exported from")
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{os.fspath(path)!r} is not an orbitnet training checkpoint")
     return state
+
+
+def _is_training_checkpoint(path: Path) -> bool:
+    try:
+        load_checkpoint(path)
+    except ValueError:
+        return False
+    return True
 
 
 def _rng_state() -> Dict[str, Any]:
@@ -1432,12 +1450,13 @@ def plot_losses(history: List[Dict[str, float]], path: Union[str, os.PathLike],
     fig = Figure(figsize=(9, 4.5), dpi=100)
     FigureCanvasAgg(fig)
     ax, ax_lr = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1]})
+    marker = "o" if len(history) < 20 else None  # a line through one or two rows is invisible
     for key, style in (("total", "k-"), ("recon", "C0-"), ("radius", "C1-"), ("pair", "C2-"),
                        ("anchor", "C4-"), ("real_radius", "C1:"), ("real_pair", "C2:")):
         y = np.array([r.get(key, float("nan")) for r in history], dtype=np.float64)
         ok = np.isfinite(y) & (y > 0)  # a log axis shows positive values only
         if ok.any():
-            ax.plot(steps[ok], y[ok], style, label=key, linewidth=1.2)
+            ax.plot(steps[ok], y[ok], style, label=key, linewidth=1.2, marker=marker, markersize=4)
     if stage2_start is not None and stage2_start <= steps[-1]:
         ax.axvline(stage2_start, color="grey", linestyle="--", linewidth=1, label="stage 2")
     ax.set_yscale("log")
@@ -1445,7 +1464,7 @@ def plot_losses(history: List[Dict[str, float]], path: Union[str, os.PathLike],
     ax.set_ylabel("loss (unweighted terms; total weighted)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
-    ax_lr.plot(steps, [r["lr"] for r in history], "C3-")
+    ax_lr.plot(steps, [r["lr"] for r in history], "C3-", marker=marker, markersize=4)
     ax_lr.set_xlabel("step")
     ax_lr.set_ylabel("learning rate")
     ax_lr.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))

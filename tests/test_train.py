@@ -554,7 +554,7 @@ def test_cli_parse_errors(args, match, capsys):
 
 def test_cli_value_errors(tmp_path, capsys):
     code, err = run_cli(["--meshes", os.fspath(tmp_path / "nothing")], capsys)
-    assert code == 2 and "orbitnet: error: meshes must be an existing folder" in err
+    assert code == 2 and "orbitnet: error: --meshes must be an existing folder" in err
     code, err = run_cli(["--resume", os.fspath(tmp_path / "nothing")], capsys)
     assert code == 2 and "orbitnet: error: cannot resume from" in err
     code, err = run_cli(["--resume", os.fspath(tmp_path), "--out", os.fspath(tmp_path)], capsys)
@@ -567,7 +567,18 @@ def test_cli_value_errors(tmp_path, capsys):
     code, err = run_cli(["--out", os.fspath(tmp_path)], capsys)
     assert code == 2 and "already holds a run (last.pt): continue it with --resume" in err
     code, err = run_cli(["--resume", os.fspath(tmp_path), "--batch-size", "8"], capsys)
-    assert code == 2 and "batch_size is 4 in the run being resumed and cannot change" in err
+    assert code == 2 and "--batch-size is 4 in the run being resumed and cannot change" in err
+
+
+def test_cli_errors_name_the_options_not_the_config_fields(tmp_path, capsys):
+    code, err = run_cli(["--mesh-share", "1.5", "--out", os.fspath(tmp_path / "a")], capsys)
+    assert code == 2 and "orbitnet: error: --mesh-share must be within (0, 1), got 1.5" in err
+    code, err = run_cli(["--shape-jitter", "1", "--out", os.fspath(tmp_path / "b")], capsys)
+    assert code == 2 and "orbitnet: error: --shape-jitter must be within [0, 1)" in err
+    make_trainer(tmp_path / "run", steps=1).fit()  # a run of procedural data only
+    code, err = run_cli(["--resume", os.fspath(tmp_path / "run"), "--procedural", "5"], capsys)
+    assert code == 2
+    assert "orbitnet: error: --procedural is not set in the run being resumed and cannot change" in err
 
 
 def test_cli_help_shows_the_config_defaults():
@@ -672,6 +683,28 @@ def test_export_keeps_the_model_and_drops_the_resume_state(tmp_path, capsys):
         export_model(tmp_path / "nowhere", tmp_path / "x.pt")
     assert cli.main(["export", os.fspath(tmp_path / "run"), "-o", os.fspath(tmp_path / "m2.pt")]) == 0
     assert "wrote" in capsys.readouterr().out and (tmp_path / "m2.pt").is_file()
+
+
+def test_export_will_not_overwrite_a_training_checkpoint(tmp_path, capsys):
+    from orbitnet.train import export_model
+
+    for run in ("a", "b"):
+        make_trainer(tmp_path / run, steps=2, checkpoint_every=1, keep_checkpoints=2).fit()
+    assert (tmp_path / "a" / "step_0000001.pt").is_file()
+    before = (tmp_path / "a" / "last.pt").read_bytes()
+    for target in (tmp_path / "a" / "last.pt", tmp_path / "a" / "step_0000001.pt", tmp_path / "b" / "last.pt"):
+        with pytest.raises(ValueError, match="will not overwrite a training checkpoint"):
+            export_model(tmp_path / "a", target)
+    assert (tmp_path / "a" / "last.pt").read_bytes() == before
+    assert load_checkpoint(tmp_path / "b")["step"] == 2
+    with pytest.raises(ValueError, match="is a folder; give the model file to write"):
+        export_model(tmp_path / "a", tmp_path / "b")
+    model = export_model(tmp_path / "a", tmp_path / "model.pt")
+    assert export_model(tmp_path / "b", model) == model  # a model file may be replaced
+    with pytest.raises(ValueError, match="is a model written by `orbitnet export`.*cannot be resumed"):
+        Trainer.from_checkpoint(model, data=TinyOrbitData(batch_size=B))
+    assert cli.main(["export", os.fspath(tmp_path / "a"), "-o", os.fspath(tmp_path / "a" / "last.pt")]) == 2
+    assert "will not overwrite a training checkpoint" in capsys.readouterr().err
 
 
 # ---- validation during training -----------------------------------------------------------------
