@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 import textwrap
@@ -211,6 +212,11 @@ def _extract_and_list(label: str, dest: str, extract) -> int:
     return 0
 
 
+def _print_help(parser, args) -> int:
+    parser.print_help(sys.stderr)
+    return 2
+
+
 def _cmd_data_torcs(args) -> int:
     from .torcs import HELD_OUT_CARS, extract_torcs
 
@@ -237,10 +243,30 @@ def _cmd_export(args) -> int:
     return 0
 
 
+def _make_trainer(args, given: dict):
+    from .train import TrainConfig, Trainer, checkpoint_path
+
+    if args.resume is not None:
+        if args.out is not None:
+            raise ValueError("--out and --resume exclude each other: a resumed run continues "
+                             "in its own folder")
+        checkpoint_path(args.resume)  # a clear error for a wrong folder, before any set-up
+        if args.live_render:
+            given["dataset"] = None
+        return Trainer.from_checkpoint(args.resume, **given)
+    if given.get("real") is not None and "stage" not in given and "stage2_start" not in given:
+        given["stage"] = 2  # --real alone: stage 2 from the start
+    config = TrainConfig(**given)
+    if (Path(config.out) / "last.pt").exists():
+        raise ValueError(f"{config.out!r} already holds a run (last.pt): continue it with "
+                         f"--resume {config.out}, or choose another --out")
+    return Trainer(config)
+
+
 def _cmd_train(args) -> int:
     # Lazy: the other commands do not pay for importing torch, and the CLI loads without
     # orbitnet.data, which Trainer imports only to build its data sources.
-    from .train import TrainConfig, Trainer, checkpoint_path, exit_distributed
+    from .train import exit_distributed
 
     given = {k: v for k, v in vars(args).items() if k in _TRAIN_FIELDS and v is not None}
     if args.no_progress:
@@ -253,22 +279,14 @@ def _cmd_train(args) -> int:
         if args.val_meshes is not None:
             raise ValueError("--no-val and --val-meshes exclude each other")
         given["val_meshes"] = None
-    if args.resume is not None:
-        if args.out is not None:
-            raise ValueError("--out and --resume exclude each other: a resumed run continues "
-                             "in its own folder")
-        checkpoint_path(args.resume)  # a clear error for a wrong folder, before any set-up
-        if args.live_render:
-            given["dataset"] = None
-        trainer = Trainer.from_checkpoint(args.resume, **given)
-    else:
-        if given.get("real") is not None and "stage" not in given and "stage2_start" not in given:
-            given["stage"] = 2  # --real alone: stage 2 from the start
-        config = TrainConfig(**given)
-        if (Path(config.out) / "last.pt").exists():
-            raise ValueError(f"{config.out!r} already holds a run (last.pt): continue it with "
-                             f"--resume {config.out}, or choose another --out")
-        trainer = Trainer(config)
+    try:
+        trainer = _make_trainer(args, given)
+    except ValueError as e:  # TrainConfig speaks of fields; the user typed options
+        field = str(e).split(" ", 1)[0]
+        if field not in _TRAIN_FIELDS:
+            raise
+        text = str(e).replace(" is None in the run being resumed", " is not set in the run being resumed")
+        raise ValueError(f"--{field.replace('_', '-')}{text[len(field):]}") from None
     main_rank = trainer.dist.is_main
     cfg, mcfg = trainer.config, trainer.model.config
     if main_rank:
@@ -441,7 +459,8 @@ def _add_train_parser(sub) -> None:
                         "validation options, --device and the logging periods may change (e.g. to "
                         "fine-tune on new meshes), the rest is the run's")
     g.add_argument("--log-every", type=_non_negative_int, metavar="N",
-                   help=f"steps per metrics.csv / TensorBoard row (default: {d['log_every']})")
+                   help=f"steps per metrics.csv / TensorBoard row (their mean), 0 = one row at the end "
+                        f"(default: {d['log_every']})")
     g.add_argument("--sample-every", type=_non_negative_int, metavar="N",
                    help=f"steps between plot refreshes, 0 = only at the end "
                         f"(default: {d['sample_every']})")
@@ -459,14 +478,14 @@ def _add_train_parser(sub) -> None:
 
 
 def _torch_device(name: str):
-    import torch
+    """The torch device of --device, checked as `orbitnet train` checks it (CUDA present, the
+    index visible), so that a missing GPU is not reported as a damaged checkpoint."""
+    from .train import resolve_device
 
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     try:
-        return torch.device(name)
-    except RuntimeError:
-        raise ValueError(f"--device must be auto, cpu, cuda or cuda:N, got {name!r}") from None
+        return resolve_device(name)
+    except ValueError as e:
+        raise ValueError(f"--device: {e}") from None
 
 
 def _load_estimator(args):
@@ -508,9 +527,28 @@ def _cmd_compare(args) -> int:
     return 0
 
 
+def _check_outputs(args) -> None:
+    """Refuse unwritable --json / --plots paths before the evaluation, not after it."""
+    if args.json:
+        j = Path(args.json)
+        if j.is_dir():
+            raise ValueError(f"--json {args.json}: is a folder; give the file to write (e.g. {j / 'eval.json'})")
+        parent = next((q for q in [j.parent, *j.parent.parents] if q.exists()), Path("."))
+        if not parent.is_dir() or not os.access(parent, os.W_OK):
+            raise ValueError(f"--json {args.json}: cannot write there ({parent} is not a writable folder)")
+    if args.plots:
+        d = Path(args.plots)
+        if d.exists() and not d.is_dir():
+            raise ValueError(f"--plots {args.plots}: is a file; give a folder to write the plots into")
+        parent = next((q for q in [d, *d.parents] if q.exists()), Path("."))
+        if not parent.is_dir() or not os.access(parent, os.W_OK):
+            raise ValueError(f"--plots {args.plots}: cannot write there ({parent} is not a writable folder)")
+
+
 def _cmd_eval(args) -> int:
     import json
 
+    _check_outputs(args)
     est = _load_estimator(args)
     if est is None:
         return 1
@@ -625,8 +663,8 @@ def _add_pose_parsers(sub) -> None:
     src.add_argument("--pascal3d", metavar="ROOT", help="a PASCAL3D+ folder (Annotations/, Images/)")
     p.add_argument("--split", default="test", help="EPFL sequences: test (11-20, default), train (1-10), all, "
                                                    "or a comma list")
-    p.add_argument("--subset", default="car_pascal", help="PASCAL3D+ subset: car_pascal (default) or "
-                                                          "car_imagenet")
+    p.add_argument("--subset", default="car_pascal", choices=("car_pascal", "car_imagenet"),
+                   help="PASCAL3D+ subset: car_pascal (default) or car_imagenet")
     p.add_argument("--reference-elevation", type=float, default=10.0, metavar="DEG",
                    help="elevation of the reference view for photographs without one (EPFL; default 10)")
     p.add_argument("--elevations", type=_parse_elevations, default=[float(e) for e in range(-10, 51, 10)],
@@ -672,7 +710,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "of a car it has not seen (a table, the latent orbit and one orbit "
                                    "metric curve as PNGs).")
     p.add_argument("-o", "--out", default="demo", help="output folder (default: demo)")
-    p.add_argument("--cars", type=int, default=6, help="procedural cars to show (default 6)")
+    p.add_argument("--cars", type=_non_negative_int, default=6, help="procedural cars to show (default 6)")
     p.add_argument("--seed", type=int, default=0, help="seed of the procedural cars (default 0)")
     p.set_defaults(func=_cmd_demo)
 
@@ -703,6 +741,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_export)
 
     p = sub.add_parser("data", help="fetch data sets")
+    p.set_defaults(func=functools.partial(_print_help, p))  # `orbitnet data` alone: its own help
     dsub = p.add_subparsers(dest="dataset", metavar="DATASET")
     t = dsub.add_parser("torcs", help="extract the 17 TORCS cars of Debian's torcs-data into DIR",
                         description="Copy the textured TORCS cars (AC3D .acc + SGI .rgb) into DIR/<car>/, "

@@ -32,6 +32,8 @@ def _pyplot():
 
 def _save(fig, path: PathLike) -> str:
     path = Path(path)
+    if not path.suffix:  # matplotlib would add it unseen; the caller reports the real name
+        path = path.with_name(path.name + ".png")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
     _pyplot().close(fig)

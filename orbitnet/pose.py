@@ -386,7 +386,7 @@ def _background(background) -> Tensor:
     b = torch.as_tensor(np.asarray(background, dtype=np.float32)).flatten()
     if b.numel() == 1:
         b = b.expand(3)
-    if b.numel() != 3 or float(b.min()) < 0 or float(b.max()) > 255:
+    if b.numel() != 3 or not bool(torch.isfinite(b).all()) or float(b.min()) < 0 or float(b.max()) > 255:
         raise ValueError(f"background must be a grey level or an RGB triple within [0, 255], got {background!r}")
     return b / 255.0
 
@@ -522,6 +522,9 @@ def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, to
     p = DEFAULT_MODEL if shipped else Path(path)
     if p.is_dir() and (p / "last.pt").is_file():
         p = p / "last.pt"
+    if p.is_dir():
+        raise ModelNotFoundError(f"checkpoint {p} is a folder without last.pt: give a checkpoint file, "
+                                 "or a run folder of `orbitnet train`")
     if not p.is_file():
         raise ModelNotFoundError(_no_model_message(p, shipped))
     ckpt = _read_checkpoint(p, device)

@@ -83,7 +83,10 @@ def save_contact_sheet(path: str | os.PathLike, images: np.ndarray, row_labels: 
         spine.set_visible(False)
     if title:
         fig.text(0.5, 1 - 0.2 / fig_h, title, ha="center", va="center", fontsize=10)
-    os.makedirs(os.path.dirname(os.path.abspath(os.fspath(path))), exist_ok=True)
+    path = os.fspath(path)
+    if not os.path.splitext(path)[1]:  # matplotlib would add it unseen; return the real name
+        path += ".png"
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
     return os.fspath(path)

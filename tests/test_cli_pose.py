@@ -166,3 +166,42 @@ def test_cli_eval_on_epfl_and_pascal3d(tmp_path, capsys):
     assert "--split must be train, test, all or a comma list" in capsys.readouterr().err
     assert main(["eval", "--epfl", str(tmp_path), "--checkpoint", str(ckpt)]) == 2
     assert "no tripod-seq.txt" in capsys.readouterr().err
+
+
+def test_cli_pose_commands_refuse_bad_options_before_any_work(tmp_path, monkeypatch, capsys):
+    model = tiny_model()
+    ckpt = tmp_path / "m.pt"
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    a, b = _png(tmp_path / "a.png", 0), _png(tmp_path / "b.png", 20)
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)  # a machine without a GPU
+    assert main(["compare", a, b, "--checkpoint", str(ckpt), "--device", "cuda"]) == 2
+    err = capsys.readouterr().err
+    assert "--device: device 'cuda' was asked for but CUDA is not available" in err
+    assert "checkpoint" not in err  # not blamed on the model file
+
+    assert main(["compare", a, b, "--checkpoint", str(ckpt), "--background", "nan"]) == 2
+    assert "background must be a grey level" in capsys.readouterr().err
+
+    (tmp_path / "run").mkdir()
+    assert main(["compare", a, b, "--checkpoint", str(tmp_path / "run")]) == 1
+    assert "is a folder without last.pt" in capsys.readouterr().err
+
+    def no_evaluation(*args, **kwargs):
+        raise AssertionError("the evaluation ran before the outputs were checked")
+
+    monkeypatch.setattr("orbitnet.evaluate.evaluate_meshes", no_evaluation)
+    common = ["eval", "--meshes", str(tmp_path), "--checkpoint", str(ckpt)]
+    assert main([*common, "--plots", a]) == 2
+    assert f"--plots {a}: is a file" in capsys.readouterr().err
+    assert main([*common, "--json", str(tmp_path)]) == 2
+    assert "is a folder; give the file to write" in capsys.readouterr().err
+
+
+def test_cli_compare_plot_without_a_suffix_reports_the_file_it_wrote(tmp_path, capsys):
+    model = tiny_model()
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, tmp_path / "m.pt")
+    a, b = _png(tmp_path / "a.png", 0), _png(tmp_path / "b.png", 20)
+    assert main(["compare", a, b, "--checkpoint", str(tmp_path / "m.pt"), "--plot", str(tmp_path / "curve")]) == 0
+    assert f"metric curve -> {tmp_path / 'curve.png'}" in capsys.readouterr().out
+    assert png_size(tmp_path / "curve.png")[0] > 100

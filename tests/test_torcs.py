@@ -46,3 +46,11 @@ def test_a_destination_that_cannot_be_made_fails_before_any_download(tmp_path, m
         torcs.extract_torcs(dest)
     assert main(["data", "torcs", str(dest)]) == 1
     assert "orbitnet: error: cannot create the destination" in capsys.readouterr().err
+
+
+def test_orbitnet_data_alone_shows_its_own_help(capsys):
+    from orbitnet.cli import main
+
+    assert main(["data"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: orbitnet data") and "torcs" in err and "trigger" in err
