@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -46,13 +47,28 @@ def test_render_orbits_help():
     (["--bogus", "-o", "x", "m.obj"], r"unknown option --bogus"),
     (["m.obj"], r"-o OUT is required"),
     (["--backend", "vulkan", "-o", "x", "m.obj"], r"backend must be one of"),
+    (["--up", "sideways", "-o", "x", "m.obj"], r"--up must be an axis such as '\+y', '-z' or 'x', got 'sideways'"),
+    (["--forward", "+w", "-o", "x", "m.obj"], r"--forward must be an axis such as .* got '\+w'"),
+    (["--up", "z", "--forward", "-z", "-o", "x", "m.obj"], r"--up z and --forward -z must be different axes"),
+    (["--max-memory", "-5", "-o", "x", "m.obj"], r"--max-memory must be a number of MiB, or 0 for no limit, got -5"),
+    (["--max-memory", "lots", "-o", "x", "m.obj"], r"--max-memory needs a number, got 'lots'"),
+    (["--max-memory", "1.5", "-o", "x", "m.obj"], r"--max-memory needs an integer, got '1.5'"),
+    (["--distance", "0.5", "-o", "x", "m.obj"], r"--distance must be > 1 .*got 0.5"),
+    (["--fov", "180", "-o", "x", "m.obj"], r"--fov must be within \(0, 180\) degrees, got 180"),
 ])
 def test_render_orbits_bad_arguments(args, message, tmp_path):
-    import re
-
     res = run(BIN / "render_orbits", *args, cwd=tmp_path)
     assert res.returncode == 2, res.stderr
     assert re.search(message, res.stderr), res.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_render_orbits_bad_axis_is_an_option_error_not_a_mesh_failure(mesh_dir, tmp_path):
+    # Reported once, before any import, with status 2: not once per mesh with status 1.
+    res = run(BIN / "render_orbits", "--up", "sideways", "-o", tmp_path / "out", mesh_dir)
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.count("--up must be an axis") == 1 and "failed" not in res.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_render_orbits_with_no_mesh_at_all_fails_and_writes_nothing(tmp_path):

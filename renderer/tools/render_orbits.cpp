@@ -50,7 +50,8 @@ options:
   --forward AXIS         the files' front axis, e.g. -z (default auto: per format)
   --batch N              meshes rendered per call (default 8)
   --timeout S            kill an import that takes longer (default 60)
-  --max-memory MB        memory limit of each import (default 4096; 0 = none)
+  --max-memory MB        address-space limit of each import's child process, in
+                         MiB (default 4096; 0 = none)
   --import-helper PATH   the orbit_import executable (default: next to this one)
   --include-lods         also render TORCS NAME-lodN.acc files
   --cull-backfaces       skip back faces (closed, consistently wound meshes only)
@@ -75,6 +76,12 @@ struct Options {
     bool include_lods = false, quiet = false, info = false, cull = false;
     std::vector<std::string> inputs;
 };
+
+std::string fmt_number(double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+}
 
 [[noreturn]] void usage_error(const std::string& msg) {
     std::fprintf(stderr, "render_orbits: %s\n(see render_orbits --help)\n", msg.c_str());
@@ -156,8 +163,23 @@ Options parse(int argc, char** argv) {
     if (o.azimuths < 1) usage_error("--azimuths must be at least 1, got " + std::to_string(o.azimuths));
     if (o.batch < 1) usage_error("--batch must be at least 1");
     if (o.timeout <= 0) usage_error("--timeout must be positive");
+    if (o.max_memory < 0)
+        usage_error("--max-memory must be a number of MiB, or 0 for no limit, got " + std::to_string(o.max_memory));
+    if (!(o.distance > 1))
+        usage_error("--distance must be > 1 (the object is scaled to a unit sphere), got " + fmt_number(o.distance));
+    if (!(o.fov > 0 && o.fov < 180)) usage_error("--fov must be within (0, 180) degrees, got " + fmt_number(o.fov));
     for (float e : o.elevations)
         if (e < -90 || e > 90) usage_error("elevations must be within [-90, 90] degrees, got " + std::to_string(e));
+    // Axes are options, not properties of a mesh: a bad one fails here, once, not per mesh.
+    try {
+        orbit::Axis up{}, forward{};
+        if (o.up != "auto") up = orbit::parse_axis(o.up, "--up");
+        if (o.forward != "auto") forward = orbit::parse_axis(o.forward, "--forward");
+        if (o.up != "auto" && o.forward != "auto" && up.index == forward.index)
+            usage_error("--up " + o.up + " and --forward " + o.forward + " must be different axes");
+    } catch (const orbit::ArgumentError& e) {
+        usage_error(e.what());
+    }
     return o;
 }
 
