@@ -71,6 +71,29 @@ def test_render_orbits_bad_axis_is_an_option_error_not_a_mesh_failure(mesh_dir, 
     assert not (tmp_path / "out").exists()
 
 
+def test_render_orbits_with_no_renderable_mesh_writes_nothing(mesh_dir, tmp_path):
+    # A missing or broken input is a mesh failure (status 1); when no mesh at all could be
+    # rendered, nothing that looks like a dataset is left (no labels.csv, no dataset.json).
+    bad = tmp_path / "broken.obj"
+    bad.write_text("f 1 2 3\n")
+    for inputs in ([tmp_path / "nonexist"], [tmp_path / "nonexist", bad]):
+        res = run(BIN / "render_orbits", "-q", "-o", tmp_path / "ds2", *inputs)
+        assert res.returncode == 1, res.stderr
+        assert "nonexist: no such file" in res.stderr
+        assert f"{len(inputs)} of {len(inputs)} meshes failed" in res.stderr
+        assert f"no mesh could be rendered; nothing written to {tmp_path / 'ds2'}" in res.stderr
+        assert not (tmp_path / "ds2").exists()
+    # An output folder that existed before is kept, and left without a dataset in it.
+    (tmp_path / "mine").mkdir()
+    res = run(BIN / "render_orbits", "-q", "-o", tmp_path / "mine", tmp_path / "nonexist")
+    assert res.returncode == 1 and list((tmp_path / "mine").iterdir()) == []
+    # A run with one good mesh still writes its dataset (and status 1 for the other).
+    res = run(BIN / "render_orbits", "-q", "--size", "8", "--azimuths", "2", "--elevations", "0", "-o",
+              tmp_path / "ds3", tmp_path / "nonexist", mesh_dir / "car_a.ply")
+    assert res.returncode == 1 and "1 of 2 meshes failed" in res.stderr
+    assert StaticOrbitIndex(tmp_path / "ds3").meshes == ["car_a"]
+
+
 def test_render_orbits_with_no_mesh_at_all_fails_and_writes_nothing(tmp_path):
     (tmp_path / "empty").mkdir()
     res = run(BIN / "render_orbits", "-q", "-o", tmp_path / "out", tmp_path / "empty")

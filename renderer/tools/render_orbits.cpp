@@ -61,8 +61,9 @@ options:
 
 Axes: z up, car front +x; at azimuth 0 the camera faces the car's front and the
 object turns counter-clockwise seen from above. A mesh that fails to import is
-reported and skipped; the exit status is then 1. Bad options, or inputs that
-hold no mesh file at all, give status 2.
+reported and skipped; the exit status is then 1, and when no mesh could be
+rendered nothing is written. Bad options, or inputs that hold no mesh file at
+all, give status 2.
 )";
 
 struct Options {
@@ -329,6 +330,9 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "render_orbits: no mesh files found in the inputs given; nothing written\n");
             return 2;
         }
+        // Directories made here are removed again if no mesh can be rendered, so that a run that
+        // produced nothing leaves nothing that looks like a dataset.
+        const bool had_out = is_dir(o.out), had_images = is_dir(o.out + "/images");
         if (!make_dirs(o.out + "/images")) {
             std::fprintf(stderr, "render_orbits: cannot create output directory %s: %s\n", o.out.c_str(),
                          std::strerror(errno));
@@ -338,8 +342,7 @@ int main(int argc, char** argv) {
                                    : std::getenv("ORBITNET_IMPORT_HELPER") ? std::getenv("ORBITNET_IMPORT_HELPER")
                                    : self_dir() + "/orbit_import";
 
-        std::ofstream labels(o.out + "/labels.csv");
-        labels << "image,mesh,elevation,azimuth,source\n";
+        std::ofstream labels;  // opened with the first rendered mesh
         std::vector<float> offsets(size_t(o.azimuths));
         for (int k = 0; k < o.azimuths; ++k) offsets[size_t(k)] = float(360.0 * k / o.azimuths);
         const size_t E = o.elevations.size(), K = offsets.size();
@@ -381,6 +384,10 @@ int main(int argc, char** argv) {
                 req.cull_backfaces = o.cull;
                 std::vector<uint8_t> pixels(renderer.output_size(req));
                 renderer.render_orbits(req, pixels.data(), pixels.size());
+                if (!labels.is_open()) {
+                    labels.open(o.out + "/labels.csv");
+                    labels << "image,mesh,elevation,azimuth,source\n";
+                }
                 for (size_t b = 0; b < handles.size(); ++b) {
                     const std::string dir = o.out + "/images/" + ok[b]->id;
                     if (!make_dirs(dir)) throw orbit::RenderError("cannot create " + dir);
@@ -404,6 +411,14 @@ int main(int argc, char** argv) {
                              images, s);
                 if (done == items.size()) std::fprintf(stderr, "\n");
             }
+        }
+        if (images == 0) {  // every mesh failed: no labels.csv, no dataset.json
+            if (!had_images) rmdir((o.out + "/images").c_str());
+            if (!had_out) rmdir(o.out.c_str());
+            std::fprintf(stderr, "render_orbits: %zu of %zu meshes failed:\n", failed.size(), items.size());
+            for (const auto& f : failed) std::fprintf(stderr, "  %s\n", f.c_str());
+            std::fprintf(stderr, "render_orbits: no mesh could be rendered; nothing written to %s\n", o.out.c_str());
+            return 1;
         }
         labels.close();
         if (!labels) throw orbit::RenderError("cannot write " + o.out + "/labels.csv");
