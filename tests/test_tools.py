@@ -33,10 +33,17 @@ def mesh_dir(tmp_path_factory):
     return d
 
 
-def test_render_orbits_help():
+def test_render_orbits_help(mesh_dir, tmp_path):
     res = run(BIN / "render_orbits", "--help")
     assert res.returncode == 0
     assert "usage: render_orbits" in res.stdout and "--elevations" in res.stdout and "labels.csv" in res.stdout
+    # The help names the columns labels.csv really has.
+    out = tmp_path / "ds"
+    assert run(BIN / "render_orbits", "-q", "--size", "8", "--azimuths", "1", "--elevations", "0", "-o", out,
+               mesh_dir / "car_a.ply").returncode == 0
+    header = (out / "labels.csv").read_text().splitlines()[0]
+    assert header == "image,mesh,elevation,azimuth,source"
+    assert f"labels.csv with the columns\n{header}." in res.stdout
 
 
 @pytest.mark.parametrize("args, message", [

@@ -24,8 +24,9 @@ namespace {
 
 const char* kUsage = R"(usage: render_orbits [options] -o OUT MESH_OR_DIR...
 
-Render turntable orbits of meshes into a static dataset: one PNG per view and a
-labels.csv (image,mesh,elevation,azimuth) that orbitnet's static dataset reads.
+Render turntable orbits of meshes into a static dataset, as orbitnet reads it:
+one PNG per view (straight alpha), dataset.json, and labels.csv with the columns
+LABELS_HEADER.
 
 Directories are searched recursively for every mesh format assimp reads
 (OBJ, glTF/GLB, AC3D, PLY, FBX, DAE, 3DS, STL, ...); ShapeNetCore trees
@@ -65,6 +66,9 @@ reported and skipped; the exit status is then 1, and when no mesh could be
 rendered nothing is written. Bad options, or inputs that hold no mesh file at
 all, give status 2.
 )";
+
+/// The columns of labels.csv, in order (the help text names them from here).
+const std::string kLabelsHeader = "image,mesh,elevation,azimuth,source";
 
 struct Options {
     std::string out;
@@ -132,7 +136,9 @@ Options parse(int argc, char** argv) {
             return argv[++i];
         };
         if (a == "-h" || a == "--help") {
-            std::fputs(kUsage, stdout);
+            std::string help = kUsage;
+            help.replace(help.find("LABELS_HEADER"), std::strlen("LABELS_HEADER"), kLabelsHeader);
+            std::fputs(help.c_str(), stdout);
             std::exit(0);
         } else if (a == "-o" || a == "--out") o.out = value();
         else if (a == "--size") o.size = parse_int(value(), a);
@@ -386,7 +392,7 @@ int main(int argc, char** argv) {
                 renderer.render_orbits(req, pixels.data(), pixels.size());
                 if (!labels.is_open()) {
                     labels.open(o.out + "/labels.csv");
-                    labels << "image,mesh,elevation,azimuth,source\n";
+                    labels << kLabelsHeader << "\n";
                 }
                 for (size_t b = 0; b < handles.size(); ++b) {
                     const std::string dir = o.out + "/images/" + ok[b]->id;
