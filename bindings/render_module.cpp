@@ -110,6 +110,10 @@ PYBIND11_MODULE(_render, m) {
         for (const auto& kv : library_versions()) d[py::str(kv.first)] = kv.second;
         return d;
     }, "Versions of assimp and OpenImageIO in use.");
+    m.def("memory_limit", [] {
+        const MemoryLimit l = memory_limit();
+        return py::make_tuple(l.bytes, l.source);
+    }, "(bytes, source): the most memory one render_orbits call may hold.");
 
     py::class_<Renderer>(m, "Renderer")
         .def(py::init([](int size, int supersample, int texture_size, const std::string& backend, int device,
@@ -168,6 +172,9 @@ PYBIND11_MODULE(_render, m) {
              py::arg("name"), py::arg("up"), py::arg("forward"), py::arg("normalize"))
         .def("unload", &Renderer::unload, py::arg("handle"))
         .def("has_mesh", &Renderer::has_mesh, py::arg("handle"))
+        .def("memory_needed", &Renderer::memory_needed, py::arg("views"))
+        .def("check_memory", &Renderer::check_memory, py::arg("meshes"), py::arg("elevations"),
+             py::arg("azimuths"))
         .def("render_orbits",
              [](Renderer& r, const std::vector<uint32_t>& meshes, carray<float> elevations, carray<float> offsets,
                 py::object starts, py::object scales, py::dict lighting, float distance, float fov,

@@ -10,6 +10,8 @@ Conventions (shared with the C++ core and ``render_orbits``):
 * Images: uint8 RGBA, shape ``(B, E, K, H, W, 4)``, row 0 the top of the image. RGB is the
   shaded colour over black (premultiplied by coverage) and alpha is coverage, so compositing on
   a background is ``rgb + (1 - alpha) * background`` (see :func:`composite`).
+* Memory: a call whose images and framebuffers would not fit in memory (:func:`memory_limit`)
+  raises ``ValueError`` before anything is allocated.
 
 Example
 -------
@@ -33,8 +35,8 @@ import numpy as np
 from . import _render
 from ._render import RenderError
 
-__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite", "library_versions",
-           "list_egl_devices", "import_helper_path"]
+__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite", "memory_limit",
+           "library_versions", "list_egl_devices", "import_helper_path"]
 
 
 class RenderWarning(UserWarning):
@@ -94,6 +96,22 @@ def list_egl_devices() -> list[str]:
 def library_versions() -> dict[str, str]:
     """Versions of the libraries that read mesh and image files (assimp, OpenImageIO)."""
     return dict(_render.library_versions())
+
+
+def memory_limit() -> int:
+    """The most memory, in bytes, that one :meth:`Renderer.render_orbits` call may hold.
+
+    The environment variable ``ORBITNET_MEMORY_LIMIT`` when set (bytes, or a number with a K,
+    M, G or T suffix in powers of 1024, such as ``8G``); otherwise the machine's physical memory,
+    lowered to the process's cgroup memory limit when one is set. A call whose output
+    (``B * E * K * H * W * 4`` bytes) plus the framebuffers of one pass
+    (:meth:`Renderer.memory_needed`) exceeds it raises ``ValueError`` before anything is
+    allocated, whether the output is allocated by the call or passed as ``out=``. The C++ core
+    and the ``render_orbits`` tool apply the same rule. Requests within the bound can still fail
+    when other programs hold the memory: set ``ORBITNET_MEMORY_LIMIT`` lower on a shared machine,
+    or higher to use swap or a file-backed ``out`` (``numpy.memmap``).
+    """
+    return int(_render.memory_limit()[0])
 
 
 def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
@@ -337,6 +355,13 @@ class Renderer:
         Returns
         -------
         ndarray, uint8, shape (B, E, K, H, W, 4)
+
+        Raises
+        ------
+        ValueError
+            For arguments outside their contract, and for a call that needs more memory than
+            :func:`memory_limit` (:meth:`memory_needed`), before anything is allocated; the
+            message names meshes, elevations and azimuths, the bytes needed and the limit.
         """
         self._check_process()
         if isinstance(meshes, (MeshRef, int, np.integer)):
@@ -348,16 +373,25 @@ class Renderer:
         if isinstance(azimuths, (int, np.integer)):
             if azimuths < 1:
                 raise ValueError(f"azimuths must be at least 1, got {azimuths}")
-            offsets = np.arange(int(azimuths), dtype=np.float64) * (360.0 / int(azimuths))
+            offsets, K = None, int(azimuths)  # offsets made after the memory check
         else:
             offsets = np.asarray(azimuths, dtype=np.float64)
             if offsets.ndim != 1 or offsets.size == 0:
                 raise ValueError(f"azimuths must be a positive int or a non-empty 1-D sequence, got shape {offsets.shape}")
+            K = offsets.size
         elev = np.asarray(elevations, dtype=np.float32)
         if elev.ndim == 0:
             elev = elev.reshape(1)
         if elev.ndim not in (1, 2) or elev.shape[-1] == 0 or (elev.ndim == 2 and elev.shape[0] != B):
             raise ValueError(f"elevations must be a scalar, (E,) or (B, E) with B = {B}, got shape {elev.shape}")
+        E = elev.shape[-1]
+        # Before anything of the call's size is allocated, and whether or not `out` is given: the
+        # same request gets the same answer (memory_limit()).
+        if K >= 2**63:  # beyond any memory, and beyond the size_t the check takes
+            raise ValueError(f"azimuths must be fewer than 2**63 views, got {K}")
+        self._impl.check_memory(B, E, K)
+        if offsets is None:
+            offsets = np.arange(K, dtype=np.float64) * (360.0 / K)
         starts = None
         if start_azimuths is not None:
             starts = np.broadcast_to(np.asarray(start_azimuths, dtype=np.float64), (B,)) \
@@ -391,7 +425,6 @@ class Renderer:
             raise ValueError(f"lighting must be a Lighting, a mapping or None, got {type(lighting).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        E, K = elev.shape[-1], offsets.size
         shape = (B, E, K, self.size, self.size, 4)
         if out is None:
             out = np.empty(shape, dtype=np.uint8)
@@ -406,6 +439,20 @@ class Renderer:
         self._impl.render_orbits(handles, elev, offsets.astype(np.float32), starts, scale, light, float(distance),
                                  float(fov), int(seed), bool(cull_backfaces), out)
         return out
+
+    def memory_needed(self, meshes: int, elevations: int = 1, azimuths: int = 1) -> int:
+        """Bytes a :meth:`render_orbits` call of ``meshes x elevations x azimuths`` views holds.
+
+        Its output, ``B * E * K * H * W * 4`` bytes, plus the framebuffers of one pass (at most
+        256 MiB, or one view's when that is larger; GPU memory on a hardware GPU, host memory on
+        a software rasteriser, counted either way). A call needing more than
+        :func:`memory_limit` is refused.
+        """
+        for name, value in (("meshes", meshes), ("elevations", elevations), ("azimuths", azimuths)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ValueError(f"{name} must be a non-negative integer, got {value!r}")
+        views = int(meshes) * int(elevations) * int(azimuths)
+        return int(self._impl.memory_needed(min(views, 2**64 - 1)))
 
     # -- diagnostics ---------------------------------------------------------------------------
     def info(self) -> dict:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from orbitnet import meshes
-from orbitnet.render import Lighting, MeshRef, RenderError, Renderer, RenderWarning, composite
+from orbitnet.render import Lighting, MeshRef, RenderError, Renderer, RenderWarning, composite, memory_limit
 
 from conftest import box_arrays, coverage
 
@@ -378,6 +378,81 @@ def test_composite_blends_premultiplied_colour():
     assert abs(int(out[0, 1, 0]) - 150) <= 1 and abs(int(out[0, 1, 1]) - 50) <= 1
     with pytest.raises(ValueError, match="images must be uint8"):
         composite(np.zeros((2, 2, 3), np.uint8), 0)
+
+
+# -- memory bound --------------------------------------------------------------------------------
+
+def test_a_request_beyond_memory_is_refused_before_allocating(renderer, monkeypatch):
+    # 2 x 10**12 views of 32x32 need 8 PB: refused with the counts, the bytes and the limit,
+    # before the output array (or the azimuth offsets) is allocated, so nothing is OOM-killed.
+    monkeypatch.delenv("ORBITNET_MEMORY_LIMIT", raising=False)
+    m = renderer.add(meshes.cube())
+    with pytest.raises(ValueError, match=r"meshes x elevations x azimuths = 1 x 2 x 1000000000000 views of 32x32 "
+                                         r"RGBA need [\d,]+ bytes \(7\.3 PiB\).*more than the limit of [\d,]+ "
+                                         r"bytes .* set by (physical memory|the cgroup memory limit)"):
+        renderer.render_orbits([m], azimuths=10**12, elevations=[0, 20])
+    with pytest.raises(ValueError, match=r"azimuths must be fewer than 2\*\*63 views"):
+        renderer.render_orbits([m], azimuths=10**30)
+    renderer.unload(m)
+
+
+def test_memory_limit_is_physical_memory_at_most_unless_set():
+    import os
+
+    physical = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    if "ORBITNET_MEMORY_LIMIT" not in os.environ:
+        assert 0 < memory_limit() <= physical
+
+
+@pytest.mark.parametrize("text, value", [("8G", 8 << 30), ("512k", 512 << 10), ("1.5M", 3 << 19),
+                                         ("1000000", 10**6), ("2T", 2 << 40)])
+def test_memory_limit_setting(monkeypatch, text, value):
+    monkeypatch.setenv("ORBITNET_MEMORY_LIMIT", text)
+    assert memory_limit() == value
+
+
+@pytest.mark.parametrize("text", ["abc", "0", "-5", "5X", "8GB", "inf"])
+def test_bad_memory_limit_setting(renderer, monkeypatch, text):
+    monkeypatch.setenv("ORBITNET_MEMORY_LIMIT", text)
+    with pytest.raises(ValueError, match=rf"ORBITNET_MEMORY_LIMIT must be a number of bytes, optionally with a K, "
+                                         rf"M, G or T suffix .* got '{text}'"):
+        memory_limit()
+    m = renderer.add(meshes.cube())
+    with pytest.raises(ValueError, match="ORBITNET_MEMORY_LIMIT must be"):
+        renderer.render_orbits([m])
+    renderer.unload(m)
+
+
+def test_memory_bound_judges_a_callers_out_like_its_own(renderer, monkeypatch):
+    # One rule at the boundary: a request needing exactly the limit renders, one byte less is
+    # refused, whether the output is allocated by the call or passed as out=, and whether the
+    # azimuths are a count or a list.
+    m = renderer.add(meshes.procedural_car(2))
+    need = renderer.memory_needed(2, 3, 5)
+    assert need > 2 * 3 * 5 * 32 * 32 * 4  # the output and the framebuffers
+    assert renderer.memory_needed(0) == 0
+    monkeypatch.setenv("ORBITNET_MEMORY_LIMIT", str(need))
+    assert memory_limit() == need
+    imgs = renderer.render_orbits([m, m], azimuths=5, elevations=[0, 20, 40])
+    out = np.zeros_like(imgs)
+    assert renderer.render_orbits([m, m], azimuths=5, elevations=[0, 20, 40], out=out) is out
+    assert np.array_equal(out, imgs) and coverage(imgs[1, 2, 4]) > 50
+    monkeypatch.setenv("ORBITNET_MEMORY_LIMIT", str(need - 1))
+    message = (rf"meshes x elevations x azimuths = 2 x 3 x 5 views of 32x32 RGBA need {need:,} bytes .*: output "
+               rf"{2 * 3 * 5 * 32 * 32 * 4:,} bytes .* \+ framebuffers .* more than the limit of {need - 1:,} bytes "
+               r".* set by ORBITNET_MEMORY_LIMIT\. Render fewer views per call")
+    for given in (None, out):
+        with pytest.raises(ValueError, match=message):
+            renderer.render_orbits([m, m], azimuths=5, elevations=[0, 20, 40], out=given)
+    with pytest.raises(ValueError, match=message):
+        renderer.render_orbits([m, m], azimuths=[0.0, 72.0, 144.0, 216.0, 288.0], elevations=[0, 20, 40])
+    with pytest.raises(ValueError, match=message):
+        renderer.render_orbits([m, m], azimuths=5, elevations=np.zeros((2, 3)))
+    # Fewer views fit again.
+    assert renderer.render_orbits([m], azimuths=5, elevations=[0, 20, 40]).shape == (1, 3, 5, 32, 32, 4)
+    with pytest.raises(ValueError, match="azimuths must be a non-negative integer"):
+        renderer.memory_needed(1, 1, -1)
+    renderer.unload(m)
 
 
 def test_meshref_is_usable_as_int(renderer):

@@ -101,6 +101,39 @@ def test_render_orbits_with_no_renderable_mesh_writes_nothing(mesh_dir, tmp_path
     assert StaticOrbitIndex(tmp_path / "ds3").meshes == ["car_a"]
 
 
+def test_render_orbits_refuses_what_cannot_fit_in_memory(mesh_dir, tmp_path):
+    # 7 x 2e9 views of 4096x4096: about 9e17 bytes, beyond any machine. Refused (status 2)
+    # before anything is written, naming the options, the bytes and the limit.
+    res = run(BIN / "render_orbits", "-q", "--size", "4096", "--supersample", "1", "--azimuths", "2000000000",
+              "-o", tmp_path / "big", mesh_dir / "car_a.ply", env={**os.environ, "ORBITNET_MEMORY_LIMIT": ""})
+    assert res.returncode == 2, res.stderr
+    assert re.search(r"one mesh's orbit, 7 elevations x --azimuths 2000000000 at --size 4096, needs [\d,]+ bytes "
+                     r".* more than the limit of [\d,]+ bytes .* set by (physical memory|the cgroup memory limit) "
+                     r"\(ORBITNET_MEMORY_LIMIT overrides it\); lower --azimuths, --elevations or --size",
+                     res.stderr), res.stderr
+    assert not (tmp_path / "big").exists()
+
+
+def test_render_orbits_memory_bound_names_the_batch_that_fits(mesh_dir, tmp_path):
+    # A limit that holds one mesh's orbit but not two: --batch 8 (two meshes here) is refused
+    # with the batch that fits; with that batch the same request renders.
+    r = Renderer(size=16)
+    limit = r.memory_needed(1, 2, 6)
+    env = {**os.environ, "ORBITNET_MEMORY_LIMIT": str(limit)}
+    args = ["-q", "--size", "16", "--azimuths", "6", "--elevations", "0,20", "-o", tmp_path / "ds", mesh_dir]
+    res = run(BIN / "render_orbits", *args, env=env)
+    assert res.returncode == 2, res.stderr
+    assert (f"--batch 2 meshes x 2 elevations x --azimuths 6 at --size 16 need {r.memory_needed(2, 2, 6):,} bytes"
+            in res.stderr)
+    assert f"more than the limit of {limit:,} bytes" in res.stderr and "set by ORBITNET_MEMORY_LIMIT" in res.stderr
+    assert res.stderr.rstrip().endswith("use --batch 1") and not (tmp_path / "ds").exists()
+    res = run(BIN / "render_orbits", "--batch", "1", *args, env=env)
+    assert res.returncode == 0, res.stderr
+    assert StaticOrbitIndex(tmp_path / "ds").meshes == ["car_a", "sub__car_b"]
+    res = run(BIN / "render_orbits", *args, env={**os.environ, "ORBITNET_MEMORY_LIMIT": "8 GB"})
+    assert res.returncode == 2 and "ORBITNET_MEMORY_LIMIT must be a number of bytes" in res.stderr
+
+
 def test_render_orbits_with_no_mesh_at_all_fails_and_writes_nothing(tmp_path):
     (tmp_path / "empty").mkdir()
     res = run(BIN / "render_orbits", "-q", "-o", tmp_path / "out", tmp_path / "empty")
@@ -172,6 +205,15 @@ def test_orbitnet_render_and_info(mesh_dir, tmp_path):
     assert out.is_file() and "4 meshes x 4 views" in res.stdout
     res = run(BIN / "orbitnet", "info")
     assert res.returncode == 0 and "gl_renderer" in res.stdout and "EGL devices" in res.stdout
+
+
+def test_orbitnet_render_beyond_memory_is_a_clear_error(tmp_path):
+    # The CLI reports the renderer's refusal (status 2) instead of being OOM-killed.
+    res = run(BIN / "orbitnet", "render", "--builtin", "car", "--azimuths", "100", "-o", tmp_path / "s.png",
+              env={**os.environ, "ORBITNET_MEMORY_LIMIT": "1M"})
+    assert res.returncode == 2, res.stderr
+    assert "orbitnet: error: meshes x elevations x azimuths = 1 x 1 x 100 views" in res.stderr
+    assert "set by ORBITNET_MEMORY_LIMIT" in res.stderr and not (tmp_path / "s.png").exists()
 
 
 def test_orbitnet_errors_are_clear(tmp_path):

@@ -4,8 +4,15 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
 #include <glm/glm.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -154,13 +161,120 @@ std::vector<uint8_t> halve(const std::vector<uint8_t>& src, int size) {
 
 bool finite(float v) { return std::isfinite(v); }
 
+// -- memory bound ---------------------------------------------------------------------------
+
+size_t mul_sat(size_t a, size_t b) {
+    size_t r = 0;
+    return __builtin_mul_overflow(a, b, &r) ? SIZE_MAX : r;
+}
+size_t add_sat(size_t a, size_t b) {
+    size_t r = 0;
+    return __builtin_add_overflow(a, b, &r) ? SIZE_MAX : r;
+}
+
+/// The number in a cgroup limit file; SIZE_MAX for "max", a missing file or anything else.
+size_t read_limit_file(const std::string& path) {
+    std::ifstream f(path);
+    std::string word;
+    if (!(f >> word) || word.empty() || !std::isdigit(static_cast<unsigned char>(word[0]))) return SIZE_MAX;
+    char* end = nullptr;
+    errno = 0;
+    const unsigned long long v = std::strtoull(word.c_str(), &end, 10);
+    return *end == '\0' && errno == 0 ? size_t(v) : SIZE_MAX;
+}
+
+/// The lowest memory limit on this process's cgroup and its ancestors (SIZE_MAX: none).
+size_t cgroup_memory_limit() {
+    std::ifstream f("/proc/self/cgroup");
+    size_t lowest = SIZE_MAX;
+    // From the process's cgroup up to the root of the mounted hierarchy (inside a container the
+    // listed path may not exist there; the mount's root is then the container's own cgroup).
+    auto walk = [&](const std::string& root, std::string path, const char* file) {
+        for (;;) {
+            lowest = std::min(lowest, read_limit_file(root + path + "/" + file));
+            if (path.empty() || path == "/") break;
+            path.erase(path.find_last_of('/'));
+        }
+    };
+    std::string line;
+    while (std::getline(f, line)) {  // "hierarchy-id:controllers:path"
+        const size_t a = line.find(':'), b = a == std::string::npos ? a : line.find(':', a + 1);
+        if (b == std::string::npos) continue;
+        const std::string id = line.substr(0, a), controllers = line.substr(a + 1, b - a - 1);
+        const std::string path = line.substr(b + 1);
+        if (id == "0" && controllers.empty()) walk("/sys/fs/cgroup", path, "memory.max");
+        else if (("," + controllers + ",").find(",memory,") != std::string::npos)
+            walk("/sys/fs/cgroup/memory", path, "memory.limit_in_bytes");
+    }
+    return lowest;
+}
+
+/// ORBITNET_MEMORY_LIMIT: bytes, or a number with a K, M, G or T suffix (powers of 1024).
+size_t parse_memory_setting(const std::string& text) {
+    const char* what = "ORBITNET_MEMORY_LIMIT must be a number of bytes, optionally with a K, M, G or T suffix "
+                       "(powers of 1024), such as 8G; got '";
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    std::string suffix(end);
+    while (!suffix.empty() && std::isspace(static_cast<unsigned char>(suffix.back()))) suffix.pop_back();
+    double scale = 1;
+    if (suffix.size() == 1) {
+        const char* units = "kmgt";
+        const char* u = std::strchr(units, std::tolower(static_cast<unsigned char>(suffix[0])));
+        ORBIT_CHECK_ARG(u && *u, what, text, "'");
+        scale = std::pow(1024.0, double(u - units + 1));
+    } else {
+        ORBIT_CHECK_ARG(suffix.empty(), what, text, "'");
+    }
+    const double bytes = v * scale;
+    ORBIT_CHECK_ARG(end != text.c_str() && std::isfinite(bytes) && bytes >= 1 && bytes < 1.8e19, what, text, "'");
+    return size_t(bytes);
+}
+
 }  // namespace
+
+std::string format_bytes(size_t n) {
+    if (n == SIZE_MAX) return "more than 2^64 bytes";
+    std::string digits = std::to_string(n), grouped;
+    for (size_t i = 0; i < digits.size(); ++i) {
+        if (i && (digits.size() - i) % 3 == 0) grouped += ',';
+        grouped += digits[i];
+    }
+    static const char* units[] = {"KiB", "MiB", "GiB", "TiB", "PiB", "EiB"};
+    double v = double(n);
+    int u = -1;
+    while (v >= 1024.0 && u < 5) v /= 1024.0, ++u;
+    std::ostringstream os;
+    os << grouped << " bytes";
+    if (u >= 0) os << " (" << std::fixed << std::setprecision(1) << v << " " << units[u] << ")";
+    return os.str();
+}
+
+std::string MemoryLimit::describe() const {
+    return format_bytes(bytes) + " set by " + source +
+           (source == "ORBITNET_MEMORY_LIMIT" ? "" : " (ORBITNET_MEMORY_LIMIT overrides it)");
+}
+
+MemoryLimit memory_limit() {
+    static const MemoryLimit machine = [] {
+        MemoryLimit m{SIZE_MAX, "physical memory"};
+        const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+        if (pages > 0 && page > 0) m.bytes = mul_sat(size_t(pages), size_t(page));
+        const size_t cgroup = cgroup_memory_limit();
+        if (cgroup < m.bytes) m = {cgroup, "the cgroup memory limit"};
+        return m;
+    }();
+    const char* env = std::getenv("ORBITNET_MEMORY_LIMIT");
+    if (env && *env) return {parse_memory_setting(env), "ORBITNET_MEMORY_LIMIT"};
+    return machine;
+}
 
 struct Renderer::Impl {
     const GL& gl;
     pid_t pid;
     int size, supersample, texture_size, texture_levels;
     int max_views_per_pass = 1, allocated_views = 0;
+    size_t framebuffer_bytes_per_view = 0;  ///< Colour + depth drawn, plus the output layer.
 
     GLuint program = 0, vao = 0;
     GLuint vbo = 0, ibo = 0, slot_vbo = 0, indirect = 0;
@@ -351,12 +465,18 @@ struct Renderer::Impl {
                     tile, " is incomplete (status 0x", std::hex, status, ")");
     }
 
-    /// Make room for `views` layers (grown to a power of two, at most max_views_per_pass).
+    /// Layers a pass over `views` views needs: a power of two, at most max_views_per_pass.
+    int framebuffer_layers(size_t views) const {
+        if (views == 0) return 0;
+        int layers = 1;
+        while (size_t(layers) < views && layers < max_views_per_pass) layers *= 2;
+        return std::min(layers, max_views_per_pass);
+    }
+
+    /// Make room for `views` layers (framebuffer_layers(views)).
     void ensure_framebuffer(int views) {
         if (views <= allocated_views) return;
-        int layers = 1;
-        while (layers < views) layers *= 2;
-        layers = std::min(layers, max_views_per_pass);
+        const int layers = framebuffer_layers(size_t(views));
         allocate_layers(drawn, size * supersample, layers, true);
         if (supersample > 1) allocate_layers(output, size, layers, false);
         allocated_views = layers;
@@ -451,6 +571,7 @@ Renderer::Renderer(const RendererOptions& options) : options_(options) {
     // 8 bytes a drawn pixel, plus the output).
     const size_t budget = size_t(256) << 20;
     const size_t per_view = size_t(render) * render * 8 + size_t(d.size) * d.size * 4;
+    d.framebuffer_bytes_per_view = per_view;
     d.max_views_per_pass = int(std::max<size_t>(1, std::min<size_t>(size_t(max_layers), budget / per_view)));
 
     try {
@@ -613,6 +734,26 @@ size_t Renderer::output_size(const OrbitRequest& r) const {
            size_t(options_.size) * size_t(options_.size) * 4;
 }
 
+size_t Renderer::memory_needed(size_t views) const {
+    const size_t view_bytes = size_t(options_.size) * size_t(options_.size) * 4;
+    const size_t framebuffers = size_t(impl_->framebuffer_layers(views)) * impl_->framebuffer_bytes_per_view;
+    return add_sat(mul_sat(views, view_bytes), framebuffers);
+}
+
+void Renderer::check_memory(size_t meshes, size_t elevations, size_t azimuths) const {
+    const size_t views = mul_sat(mul_sat(meshes, elevations), azimuths);
+    const size_t need = memory_needed(views);
+    const MemoryLimit limit = memory_limit();
+    if (need <= limit.bytes) return;
+    const size_t output = mul_sat(views, size_t(options_.size) * size_t(options_.size) * 4);
+    const std::string parts = need == SIZE_MAX ? "" : detail::format(": output ", format_bytes(output),
+                                                                      " + framebuffers ", format_bytes(need - output));
+    throw ArgumentError(detail::format(
+        "meshes x elevations x azimuths = ", meshes, " x ", elevations, " x ", azimuths, " views of ",
+        options_.size, "x", options_.size, " RGBA need ", format_bytes(need), parts, "; more than the limit of ",
+        limit.describe(), ". Render fewer views per call"));
+}
+
 void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_size) {
     ContextLock lock(*context_);
     Impl& d = *impl_;
@@ -648,6 +789,7 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
                     "camera distance must be > 1 (the object is scaled to a unit sphere), got ", r.camera.distance);
     ORBIT_CHECK_ARG(finite(r.camera.fov) && r.camera.fov > 0.f && r.camera.fov < 180.f,
                     "fov must be within (0, 180) degrees, got ", r.camera.fov);
+    check_memory(B, size_t(E), K);  // the caller's buffer is judged as one render_orbits allocates
     const size_t need = output_size(r);
     ORBIT_CHECK_ARG(out_size == need, "output buffer holds ", out_size, " bytes, ", need, " needed");
     if (need == 0) return;

@@ -1,5 +1,6 @@
 // C++ tests of the core library (ctest). Plain asserts with messages: no framework needed.
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
@@ -135,6 +136,28 @@ int main() {
         EXPECT(coverage(o, 1, 32) < 0.7 * side_on);
         EXPECT(coverage(o, 0, 32) > 10);  // end-on it is still there (smaller: its near face moved away)
     }
+    // Memory bound: the output plus one pass of framebuffers, judged against memory_limit().
+    unsetenv("ORBITNET_MEMORY_LIMIT");
+    EXPECT(orbit::memory_limit().bytes > 0 && orbit::memory_limit().source != "ORBITNET_MEMORY_LIMIT");
+    EXPECT(r.memory_needed(0) == 0);
+    EXPECT(r.memory_needed(3) > 3 * 32 * 32 * 4);
+    EXPECT(r.memory_needed(SIZE_MAX) == SIZE_MAX);  // saturates, never wraps around
+    EXPECT(throws<orbit::ArgumentError>([&] { r.check_memory(1, 7, size_t(1) << 50); },
+                                        "meshes x elevations x azimuths = 1 x 7 x 1125899906842624 views"));
+    setenv("ORBITNET_MEMORY_LIMIT", std::to_string(r.memory_needed(3)).c_str(), 1);
+    EXPECT(orbit::memory_limit().bytes == r.memory_needed(3));
+    r.render_orbits(req, px.data(), px.size());  // exactly at the limit: rendered
+    EXPECT(px == again);
+    setenv("ORBITNET_MEMORY_LIMIT", std::to_string(r.memory_needed(3) - 1).c_str(), 1);
+    EXPECT(throws<orbit::ArgumentError>([&] { r.render_orbits(req, px.data(), px.size()); },
+                                        "set by ORBITNET_MEMORY_LIMIT. Render fewer views per call"));
+    setenv("ORBITNET_MEMORY_LIMIT", "2G", 1);
+    EXPECT(orbit::memory_limit().bytes == size_t(2) << 30);
+    setenv("ORBITNET_MEMORY_LIMIT", "-1", 1);
+    EXPECT(throws<orbit::ArgumentError>([&] { orbit::memory_limit(); }, "ORBITNET_MEMORY_LIMIT must be a number"));
+    unsetenv("ORBITNET_MEMORY_LIMIT");
+    EXPECT(orbit::format_bytes(3837394944) == "3,837,394,944 bytes (3.6 GiB)");
+
     EXPECT(throws<orbit::ArgumentError>([&] {
         orbit::RendererOptions zero;
         zero.size = 0;

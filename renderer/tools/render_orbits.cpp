@@ -65,6 +65,12 @@ object turns counter-clockwise seen from above. A mesh that fails to import is
 reported and skipped; the exit status is then 1, and when no mesh could be
 rendered nothing is written. Bad options, or inputs that hold no mesh file at
 all, give status 2.
+
+Memory: the images of one call (--batch meshes x elevations x azimuths views of
+size x size x 4 bytes) and the framebuffers must fit within the memory limit:
+ORBITNET_MEMORY_LIMIT when set (bytes, or with a K, M, G or T suffix), else
+physical memory or the cgroup's limit, whichever is lower. A larger request
+gives status 2 before anything is written.
 )";
 
 /// The columns of labels.csv, in order (the help text names them from here).
@@ -300,6 +306,35 @@ struct Item {
     std::string path, id;
 };
 
+/// Whether one call of `batch` meshes fits within orbit::memory_limit(), the rule the library
+/// applies (Renderer::memory_needed); says why not, naming the options.
+bool check_memory(const Options& o, const orbit::Renderer& renderer, size_t batch, size_t E, size_t K) {
+    const orbit::MemoryLimit limit = orbit::memory_limit();
+    auto need = [&](size_t meshes) {  // views saturate instead of overflowing
+        size_t views = 0;
+        if (__builtin_mul_overflow(meshes, E, &views) || __builtin_mul_overflow(views, K, &views)) views = SIZE_MAX;
+        return renderer.memory_needed(views);
+    };
+    if (need(batch) <= limit.bytes) return true;
+    const std::string where = limit.describe();
+    const std::string orbit = std::to_string(E) + " elevations x --azimuths " + std::to_string(K) + " at --size " +
+                              std::to_string(o.size);
+    size_t fit = 0;
+    while (fit < batch && need(fit + 1) <= limit.bytes) ++fit;
+    if (fit == 0)
+        std::fprintf(stderr,
+                     "render_orbits: one mesh's orbit, %s, needs %s of images and framebuffers, more than the "
+                     "limit of %s; lower --azimuths, --elevations or --size\n",
+                     orbit.c_str(), orbit::format_bytes(need(1)).c_str(), where.c_str());
+    else
+        std::fprintf(stderr,
+                     "render_orbits: --batch %zu meshes x %s need %s of images and framebuffers, more than "
+                     "the limit of %s; use --batch %zu%s\n",
+                     batch, orbit.c_str(), orbit::format_bytes(need(batch)).c_str(), where.c_str(), fit,
+                     fit > 1 ? " or less" : "");
+    return false;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -336,6 +371,9 @@ int main(int argc, char** argv) {
             std::fprintf(stderr, "render_orbits: no mesh files found in the inputs given; nothing written\n");
             return 2;
         }
+        const size_t E = o.elevations.size(), K = size_t(o.azimuths);
+        if (!check_memory(o, renderer, std::min(items.size(), size_t(o.batch)), E, K)) return 2;
+
         // Directories made here are removed again if no mesh can be rendered, so that a run that
         // produced nothing leaves nothing that looks like a dataset.
         const bool had_out = is_dir(o.out), had_images = is_dir(o.out + "/images");
@@ -349,9 +387,8 @@ int main(int argc, char** argv) {
                                    : self_dir() + "/orbit_import";
 
         std::ofstream labels;  // opened with the first rendered mesh
-        std::vector<float> offsets(size_t(o.azimuths));
+        std::vector<float> offsets(K);
         for (int k = 0; k < o.azimuths; ++k) offsets[size_t(k)] = float(360.0 * k / o.azimuths);
-        const size_t E = o.elevations.size(), K = offsets.size();
         const size_t view_bytes = size_t(o.size) * o.size * 4;
         std::vector<std::string> failed;
         size_t done = 0, images = 0;

@@ -21,6 +21,12 @@
  * column, channel), straight into the caller's buffer. A pass holds up to
  * GL_MAX_ARRAY_TEXTURE_LAYERS views (2048 on llvmpipe) within a 256 MiB framebuffer budget
  * (about 1,800 views at 64x64, supersample 2); larger calls take several passes.
+ *
+ * Memory: a call holds its output (B * E * K * H * W * 4 bytes, the caller's buffer) and the
+ * framebuffers of one pass. Renderer::memory_needed() counts both, and a request needing more
+ * than memory_limit() is refused (ArgumentError) before anything is allocated: by
+ * Renderer::render_orbits, by the Python binding before it allocates the output array, and by
+ * the render_orbits tool before it writes anything.
  */
 #include <cstdint>
 #include <map>
@@ -81,6 +87,33 @@ struct OrbitRequest {
     bool cull_backfaces = false;
 };
 
+/// The bound on the memory one render_orbits call may hold, and what set it.
+struct MemoryLimit {
+    size_t bytes = 0;
+    std::string source;  ///< "physical memory", "the cgroup memory limit" or "ORBITNET_MEMORY_LIMIT".
+    /// "25,276,014,592 bytes (23.5 GiB) set by physical memory (ORBITNET_MEMORY_LIMIT overrides it)".
+    std::string describe() const;
+};
+
+/// A byte count for messages: "3,837,394,944 bytes (3.6 GiB)".
+std::string format_bytes(size_t bytes);
+
+/**
+ * \brief The most memory one render_orbits call may hold (output plus framebuffers).
+ *
+ * The rule: the environment variable ORBITNET_MEMORY_LIMIT when set (bytes, or a number with a
+ * K, M, G or T suffix in powers of 1024: "8G"); otherwise physical memory (sysconf), lowered to
+ * the cgroup's memory limit when one is set (cgroup v2 memory.max, v1 memory.limit_in_bytes, on
+ * the process's cgroup and its ancestors). A request beyond physical memory could never be held:
+ * refusing it turns an out-of-memory kill into an error message. Requests within it can still
+ * fail when other programs hold the memory; ORBITNET_MEMORY_LIMIT lowers the bound on a shared
+ * machine, or raises it (swap, a file-backed output buffer). The environment variable is read on
+ * every call; the machine's figures once.
+ *
+ * Throws ArgumentError when ORBITNET_MEMORY_LIMIT is malformed.
+ */
+MemoryLimit memory_limit();
+
 /// Counters that show the GPU-resident cache's size (for leak checks and diagnostics).
 struct RendererStats {
     size_t meshes = 0;
@@ -113,7 +146,21 @@ public:
 
     /// Bytes the output of `request` needs: B * E * K * H * W * 4.
     size_t output_size(const OrbitRequest& request) const;
-    /// Validate `request` (throws ArgumentError) and render it into `out` (output_size bytes).
+    /**
+     * \brief Memory a call of `views` = B * E * K views holds: its output (views * H * W * 4
+     * bytes) plus the framebuffers of one pass (views_per_pass layers at most; GPU memory on a
+     * hardware GPU, host memory on llvmpipe and OSMesa, counted either way). Saturates at
+     * SIZE_MAX instead of overflowing.
+     */
+    size_t memory_needed(size_t views) const;
+    /**
+     * \brief Throw ArgumentError when B meshes x E elevations x K azimuths need more than
+     * memory_limit(); the message names the three counts, the bytes needed and the limit.
+     * render_orbits() calls it; front ends call it before they allocate the output.
+     */
+    void check_memory(size_t meshes, size_t elevations, size_t azimuths) const;
+    /// Validate `request` (throws ArgumentError, also for a request beyond check_memory()) and
+    /// render it into `out` (output_size bytes).
     void render_orbits(const OrbitRequest& request, uint8_t* out, size_t out_size);
 
     const ContextInfo& context_info() const;
