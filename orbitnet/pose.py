@@ -118,6 +118,8 @@ def _as_orbits(X: ArrayLike, name: str) -> Tensor:
         t = t.unsqueeze(0)  # (1, K, 2)
     if t.dim() != 3 or t.shape[-1] != 2 or t.shape[1] == 0:
         raise ValueError(f"{name} must be orbits of shape (N, K, 2) or (K, 2), got {tuple(t.shape)}")
+    if not bool(torch.isfinite(t).all()):
+        raise ValueError(f"{name} holds values that are not finite (NaN or infinity)")
     return t
 
 
@@ -129,7 +131,7 @@ def _pair_orbits(X1: ArrayLike, X2: ArrayLike, K: Optional[int]) -> Tuple[Tensor
         if a.shape[0] != 1 and b.shape[0] != 1:
             raise ValueError(f"X1 and X2 must hold the same number of orbits (or one of them a "
                              f"single orbit), got {a.shape[0]} and {b.shape[0]}")
-        n = max(a.shape[0], b.shape[0])
+        n = b.shape[0] if a.shape[0] == 1 else a.shape[0]  # the other side's count, 0 included
         a, b = a.expand(n, -1, -1), b.expand(n, -1, -1)
     length = a.shape[1]
     if K is None:
@@ -370,6 +372,8 @@ def _to_float_chw(x: ArrayLike, premultiplied: bool) -> Tuple[Tensor, Optional[T
         t = t.float() / 255.0
     elif t.is_floating_point():
         t = t.float()
+        if not bool(torch.isfinite(t).all()):
+            raise ValueError("float images hold values that are not finite (NaN or infinity)")
         if t.numel() and (float(t.min()) < -1e-6 or float(t.max()) > 1.0 + 1e-6):
             raise ValueError(f"float images must lie in [0, 1], got values in [{float(t.min()):g}, "
                              f"{float(t.max()):g}] (pass uint8 images, or divide by 255)")
@@ -493,6 +497,23 @@ def _read_checkpoint(p: Path, device) -> Any:
                               f"torch file): {type(e).__name__}: {e}") from None
 
 
+def _device(device: Union[str, torch.device]) -> torch.device:
+    """A torch device from ``"auto"``, ``"cpu"``, ``"cuda"``, ``"cuda:N"`` (checked: CUDA present,
+    the index visible) or any other name torch knows; ``ValueError`` otherwise."""
+    name = str(device) if isinstance(device, torch.device) else device
+    if not isinstance(name, str):
+        raise ValueError(f"device must be a string or a torch.device, got {device!r}")
+    if name in ("auto", "cpu", "cuda") or name.startswith("cuda:"):
+        from .train import resolve_device
+
+        return resolve_device(name)
+    try:
+        return torch.device(name)
+    except RuntimeError:
+        raise ValueError(f"device must be 'auto', 'cpu', 'cuda', 'cuda:N' or another torch device, "
+                         f"got {device!r}") from None
+
+
 def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, torch.device] = "cpu") -> OrbitNet:
     """An :class:`~orbitnet.model.OrbitNet` from a checkpoint, in eval mode.
 
@@ -518,6 +539,7 @@ def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, to
     CheckpointError
         When the file is not a readable OrbitNet checkpoint.
     """
+    device = _device(device)  # before reading: a missing GPU is not a damaged checkpoint
     shipped = path is None
     p = DEFAULT_MODEL if shipped else Path(path)
     if p.is_dir() and (p / "last.pt").is_file():
@@ -583,13 +605,13 @@ class PoseEstimator:
                  batch_size: int = 256):
         if not isinstance(model, OrbitNet):
             raise ValueError(f"model must be an OrbitNet, got {type(model).__name__}")
-        if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        if isinstance(batch_size, bool) or not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
             raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
-        self.device = torch.device(device)
+        self.device = _device(device)
         self.model = model.to(self.device).eval()
         self.background = background
         _background(background)  # validate now, not at the first image
-        self.batch_size = batch_size
+        self.batch_size = int(batch_size)
 
     @classmethod
     def from_checkpoint(cls, path: Union[str, os.PathLike, None] = None,
@@ -624,7 +646,7 @@ class PoseEstimator:
 
     @torch.no_grad()
     def _f_pose(self, x: Tensor) -> Tensor:
-        out = []
+        out = [torch.empty(0, 2)]  # an empty batch gives (0, 2)
         for i in range(0, x.shape[0], self.batch_size):
             _, f_pose = self.model.encode(x[i:i + self.batch_size].to(self.device))
             out.append(f_pose.float().cpu())
@@ -648,25 +670,26 @@ class PoseEstimator:
             Element ``k`` is ``p^k f_pose(image)`` (CPU).
         """
         x, _ = self.prepare(images, premultiplied)
-        out = []
+        out = [torch.empty(0, self.K, 2)]  # an empty batch gives (0, K, 2)
         with torch.no_grad():
             for i in range(0, x.shape[0], self.batch_size):
                 X = self.model.generate_orbit(x[i:i + self.batch_size].to(self.device))  # (n, K, 2)
                 out.append(X.float().cpu())
         return torch.cat(out)  # (N, K, 2)
 
-    def compare(self, a: ImageInput, b: ImageInput) -> OrbitComparison:
+    def compare(self, a: ImageInput, b: ImageInput, premultiplied: bool = True) -> OrbitComparison:
         """The full comparison of reference images ``a`` with test images ``b`` (``theta_b - theta_a``).
 
-        ``a`` and ``b`` hold the same number of images, or one of them a single image.
+        ``a`` and ``b`` hold the same number of images, or one of them a single image;
+        ``premultiplied`` as in :func:`prepare_images` (for RGBA arrays).
         """
-        return compare_orbits(self.orbits(a), self.orbits(b), self.K)
+        return compare_orbits(self.orbits(a, premultiplied), self.orbits(b, premultiplied), self.K)
 
     @staticmethod
     def _single(a: ImageInput, b: ImageInput) -> bool:
         return _is_single(a) and _is_single(b)
 
-    def difference(self, a: ImageInput, b: ImageInput, method: str = "fourier"):
+    def difference(self, a: ImageInput, b: ImageInput, method: str = "fourier", premultiplied: bool = True):
         """Signed pose difference ``theta_b - theta_a`` in degrees, in ``(-180, 180]``.
 
         Positive when ``b``'s object is turned counter-clockwise (seen from above) from ``a``'s.
@@ -679,15 +702,19 @@ class PoseEstimator:
             ``"bin"`` is the paper's estimate (a multiple of ``360 / K``); ``"fourier"`` (default)
             the sub-bin peak of the least-squares sinusoid through the orbit metric;
             ``"parabolic"`` parabolic interpolation of its peak.
+        premultiplied : bool
+            Whether RGBA arrays hold premultiplied colour (:func:`prepare_images`; default, as
+            the renderer returns them).
 
         Returns
         -------
         float for two single images, else ndarray (N,)
         """
-        d = self.compare(a, b).estimate(method).numpy().astype(np.float64)
+        d = self.compare(a, b, premultiplied).estimate(method).numpy().astype(np.float64)
         return float(d[0]) if self._single(a, b) else d
 
-    def absolute(self, image: ImageInput, reference: Tuple[ImageInput, float], method: str = "fourier"):
+    def absolute(self, image: ImageInput, reference: Tuple[ImageInput, float], method: str = "fourier",
+                 premultiplied: bool = True):
         """Absolute azimuth gauged against a reference view of known azimuth (paper section 3.5).
 
         Parameters
@@ -695,7 +722,7 @@ class PoseEstimator:
         image : images
         reference : (ref_image, ref_theta)
             A view (typically synthetic) and its azimuth in degrees.
-        method : as in :meth:`difference`
+        method, premultiplied : as in :meth:`difference`
 
         Returns
         -------
@@ -707,12 +734,12 @@ class PoseEstimator:
             ref_theta = float(ref_theta)
         except (TypeError, ValueError):
             raise ValueError("reference must be a pair (ref_image, ref_theta in degrees)") from None
-        d = self.compare(ref_image, image).estimate(method).numpy().astype(np.float64)
+        d = self.compare(ref_image, image, premultiplied).estimate(method).numpy().astype(np.float64)
         theta = np.mod(ref_theta + d, 360.0)
         theta = np.where(theta >= 360.0, theta - 360.0, theta)
         return float(theta[0]) if self._single(ref_image, image) else theta
 
-    def metric_curve(self, a: ImageInput, b: ImageInput) -> np.ndarray:
+    def metric_curve(self, a: ImageInput, b: ImageInput, premultiplied: bool = True) -> np.ndarray:
         """The orbit metric ``M(delta)``, ``delta = 0..K-1``: ``(K,)`` for two images, else ``(N, K)``."""
-        curve = self.compare(a, b).curve.numpy()
+        curve = self.compare(a, b, premultiplied).curve.numpy()
         return curve[0] if self._single(a, b) else curve

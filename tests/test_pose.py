@@ -279,6 +279,32 @@ def test_estimator_batches_uint8_and_shapes():
     assert est.f_pose(batch).shape == (4, 2)
 
 
+def test_estimator_edge_inputs(monkeypatch):
+    est = oracle()
+    empty = np.zeros((0, 32, 32, 3), np.uint8)
+    assert est.orbits(empty).shape == (0, K, 2) and est.f_pose(empty).shape == (0, 2)
+    assert est.difference(empty, empty).shape == (0,)
+    assert orbit_metric(np.zeros((0, K, 2)), np.zeros((1, K, 2))).shape == (0, K)
+    nan = np.full((32, 32, 3), np.nan, np.float32)
+    with pytest.raises(ValueError, match="not finite"):
+        est.difference(nan, pose_image(20.0), method="bin")  # used to give a plausible 0
+    with pytest.raises(ValueError, match="X1 holds values that are not finite"):
+        compare_orbits(np.full((K, 2), np.nan), np.ones((K, 2)))
+    # Straight-alpha RGBA arrays: the same answer as premultiplied ones once told so.
+    a, b = pose_image(30.0), pose_image(75.0)
+    alpha = np.full((32, 32, 1), 0.5, np.float32)
+    straight = [np.concatenate([x, alpha], -1) for x in (a, b)]
+    premult = [np.concatenate([x * alpha, alpha], -1) for x in (a, b)]
+    assert est.difference(*straight, premultiplied=False) == pytest.approx(est.difference(*premult), abs=1e-4)
+    assert est.difference(*straight, premultiplied=False) != pytest.approx(est.difference(*straight), abs=1.0)
+    assert PoseEstimator(est.model, batch_size=np.int64(2)).batch_size == 2
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    with pytest.raises(ValueError, match="CUDA is not available"):
+        PoseEstimator(est.model, device="cuda")
+    with pytest.raises(ValueError, match="device must be 'auto', 'cpu', 'cuda', 'cuda:N' or another"):
+        pose.load_model(None, device="tpu")
+
+
 def test_estimator_with_untrained_tiny_model():
     est = PoseEstimator(tiny_model(), batch_size=3)
     imgs = np.random.default_rng(0).integers(0, 256, size=(7, 32, 32, 4), dtype=np.uint8)
