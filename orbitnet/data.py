@@ -101,6 +101,27 @@ def read_rgb(path: str | os.PathLike) -> np.ndarray:
     return np.ascontiguousarray(img[..., :3]) if img.shape[-1] == 4 else img
 
 
+def as_elevations(value, name: str = "elevations") -> tuple[float, ...]:
+    """Elevations in degrees from one number or a sequence of numbers, checked.
+
+    Raises
+    ------
+    ValueError
+        For a string (it would be read character by character), an empty list, a value that is
+        not a finite number, or one outside [-90, 90].
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be a number or a list of numbers (degrees), got the string {value!r}")
+    items = [value] if np.ndim(value) == 0 else list(np.asarray(value, dtype=object).reshape(-1))
+    try:
+        out = tuple(float(e) for e in items)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numbers (degrees), got {value!r}") from None
+    if not out or any(not -90.0 <= e <= 90.0 for e in out):  # NaN fails the comparison too
+        raise ValueError(f"{name} must be a non-empty list within [-90, 90] degrees, got {list(out)}")
+    return out
+
+
 def _batch_rng(seed: int, rank: int, index: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), int(rank), int(index)])
 
@@ -413,9 +434,10 @@ class LiveOrbitData(_PairStream):
         super().__init__(batch_size, K, steps_per_batch, seed, rank, world_size)
         if not isinstance(size, (int, np.integer)) or size < 8:
             raise ValueError(f"size must be an integer >= 8, got {size!r}")
-        self.elevations = np.asarray(list(elevations), dtype=np.float64)
-        if self.elevations.ndim != 1 or self.elevations.size == 0 or np.any(np.abs(self.elevations) > 90):
-            raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, got {list(elevations)}")
+        self.elevations = np.asarray(as_elevations(elevations), dtype=np.float64)
+        if isinstance(cache, bool) or not isinstance(cache, (int, np.integer)) or cache < batch_size:
+            raise ValueError(f"cache must be an integer >= batch_size ({batch_size}): a batch may use that "
+                             f"many meshes at once, got {cache!r}")
         for name, v in (("background_prob", background_prob), ("lighting_jitter", lighting_jitter)):
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"{name} must be within [0, 1], got {v}")

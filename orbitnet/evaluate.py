@@ -453,7 +453,7 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
     -------
     MeshEvaluation
     """
-    from .data import BackgroundPool
+    from .data import BackgroundPool, as_elevations
     from .render import RenderError, Renderer
 
     if not isinstance(estimator, PoseEstimator):
@@ -462,9 +462,7 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
         raise ValueError(f"views must be an integer >= 2 (pairs need two views), got {views!r}")
     if pairs is not None and (isinstance(pairs, bool) or not isinstance(pairs, (int, np.integer)) or pairs < 1):
         raise ValueError(f"pairs must be a positive integer or None, got {pairs!r}")
-    elev = np.asarray(list(elevations), dtype=np.float64)
-    if elev.ndim != 1 or elev.size == 0 or np.any(np.abs(elev) > 90):
-        raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, got {list(elevations)}")
+    elev = np.asarray(as_elevations(elevations), dtype=np.float64)
     sources = _mesh_sources(meshes)
     size = estimator.image_size
     if renderer is None:

@@ -218,7 +218,9 @@ class TrainConfig:
     val_views: int = 12
 
     def __post_init__(self) -> None:
-        self.elevations = tuple(float(e) for e in self.elevations)
+        from .data import as_elevations
+
+        self.elevations = as_elevations(self.elevations)
         for name in ("meshes", "dataset", "backgrounds", "real", "out", "val_meshes"):
             value = getattr(self, name)
             if isinstance(value, os.PathLike):
@@ -282,9 +284,6 @@ class TrainConfig:
         if self.dataset is not None and self.meshes is not None:
             raise ValueError("meshes applies to live rendering, but a static dataset was given "
                              "(--meshes and --dataset exclude each other)")
-        if not self.elevations or any(not -90.0 <= e <= 90.0 for e in self.elevations):
-            raise ValueError(f"elevations must be a non-empty list within [-90, 90] degrees, "
-                             f"got {list(self.elevations)}")
         for name in ("meshes", "dataset", "backgrounds", "real", "val_meshes"):
             v = getattr(self, name)
             if v is not None and not Path(v).is_dir():
@@ -524,6 +523,19 @@ def _close_batches(batches) -> None:
     shutdown = getattr(batches, "_shutdown_workers", None)
     if shutdown is not None:
         shutdown()
+
+
+def _check_source(what: str, source, config: TrainConfig, model_config: OrbitNetConfig) -> None:
+    """A data source that says its orbit length, batch size or image size must agree with the
+    run: an orbit of another K would be read in the wrong angular steps without any error."""
+    if source is None:
+        return
+    for attr, want in (("K", model_config.K), ("batch_size", config.batch_size),
+                       ("size", model_config.image_size)):
+        have = getattr(source, attr, None)
+        if isinstance(have, (int, np.integer)) and not isinstance(have, bool) and have != want:
+            raise ValueError(f"{what}: the source has {attr} = {have}, the run needs {want} "
+                             f"({'the model' if attr != 'batch_size' else 'the training config'}'s)")
 
 
 def _worker_init(inner, worker_id: int) -> None:
@@ -947,6 +959,8 @@ class Trainer:
         self.data = data if data is not None else make_data(config, model_config, self.dist)
         self.real_data = (real_data if real_data is not None
                           else make_real_data(config, model_config, self.dist))
+        for what, source in (("data", self.data), ("real_data", self.real_data)):
+            _check_source(what, source, config, model_config)
         self._pending_rng: Optional[Dict[str, Any]] = None
         self._resumed = False
         self._updating = False

@@ -156,6 +156,10 @@ def test_bad_meshes_are_skipped_with_a_warning(tmp_path):
     ({"batch_size": 0}, "batch_size must be a positive integer"),
     ({"steps_per_batch": 40}, r"steps_per_batch must be within \[1, K=36\]"),
     ({"elevations": [100]}, r"elevations must be a non-empty list within \[-90, 90\]"),
+    ({"elevations": "30"}, r"elevations must be a number or a list of numbers \(degrees\), got the string '30'"),
+    ({"elevations": [float("nan")]}, r"elevations must be a non-empty list within \[-90, 90\]"),
+    ({"elevations": ["high"]}, r"elevations must be numbers \(degrees\)"),
+    ({"cache": 2, "batch_size": 4}, r"cache must be an integer >= batch_size \(4\)"),
     ({"lighting_jitter": 2}, r"lighting_jitter must be within \[0, 1\]"),
     ({"shape_jitter": 1.0}, r"shape_jitter must be within \[0, 1\), got 1.0"),
     ({"shape_jitter": -0.1}, r"shape_jitter must be within \[0, 1\)"),
@@ -301,3 +305,12 @@ def test_read_image_applies_the_exif_orientation(tmp_path):
     assert np.array_equal(read_rgb(tmp_path / "turned.jpg"), img)
     with pytest.raises(ValueError, match="no such image file \\(it is a directory\\)"):
         read_image(tmp_path)
+
+
+def test_a_single_elevation_may_be_a_number():
+    assert LiveOrbitData(elevations=30, procedural=1).elevations.tolist() == [30.0]
+    from orbitnet.train import TrainConfig
+
+    assert TrainConfig(elevations=20).elevations == (20.0,)
+    with pytest.raises(ValueError, match="got the string '10'"):
+        TrainConfig(elevations="10")

@@ -501,6 +501,13 @@ def test_bad_config(kw, match):
         TrainConfig(**kw)
 
 
+def test_a_source_of_another_orbit_length_or_batch_size_is_refused(tmp_path):
+    for kw, match in ((dict(K=tiny_model_config().K * 2), r"data: the source has K = \d+, the run needs"),
+                      (dict(batch_size=B + 1), rf"data: the source has batch_size = {B + 1}, the run needs {B}")):
+        with pytest.raises(ValueError, match=match):
+            make_trainer(tmp_path, data=TinyOrbitData(**{"batch_size": B, **kw}))
+
+
 def test_bad_config_combinations(tmp_path):
     with pytest.raises(ValueError, match="real images feed stage 2 only"):
         TrainConfig(real=os.fspath(tmp_path))
