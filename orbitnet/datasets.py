@@ -6,7 +6,7 @@ PASCAL3D+), and the tests check them on small fixtures written in the same forma
 
 Every sample's ``azimuth`` is converted to **this project's convention** (the object's rotation
 about the vertical, counter-clockwise seen from above, 0 when the camera faces the car's front;
-see ``DESIGN.md``); each reader also keeps the data set's own value.
+see the README's *Conventions*); each reader also keeps the data set's own value.
 
 EPFL Multi-View Car (``epfl-gims08``)
 --------------------------------------

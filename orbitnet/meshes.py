@@ -1,8 +1,9 @@
 """Built-in meshes as numpy arrays: test solids, a textured quad and procedural cars.
 
 They need no download, so tests, the demo and live training can run anywhere. All of them
-follow the project conventions (see DESIGN.md): a right-handed world with **z up**; a car in
-its canonical pose has its **front towards +x** and its **left side towards +y**. Faces are
+follow the project conventions (the README's *Conventions*): a right-handed world with
+**z up**; a car in its canonical pose has its **front towards +x** and its **left side
+towards +y**. Faces are
 counter-clockwise seen from outside (outward normals by the right-hand rule), texture
 coordinates have v up ((0, 0) is the bottom-left of the texture, as in OpenGL and OBJ) and
 texture images have row 0 at the top.
@@ -260,7 +261,11 @@ class Mesh:
     # ---- writers ----------------------------------------------------------------------------
 
     def save_obj(self, path: PathLike) -> Path:
-        """Write a Wavefront OBJ file (z up, as stored).
+        """Write a Wavefront OBJ file (z up, front +x: the vertices as stored).
+
+        Load it back with ``Renderer.load(path, up="+z", forward="+x")``: without them the
+        loader reads OBJ in the axes most OBJ files use (+y up, front -z), and the mesh turns.
+        PLY and glTF files written here load right with the defaults.
 
         Vertex colours, when present, go into the common ``v x y z r g b`` extension (floats
         in [0, 1]; alpha is dropped). Texture coordinates go into ``vt`` lines (OBJ's v is up,

@@ -7,7 +7,7 @@ moved along its orbit by the generator ``p = R(2 pi / K)`` of the cyclic group
 image of every requested orbit element. After training, the *orbit generator* is a
 single branch without the decoder: :meth:`OrbitNet.generate_orbit`.
 
-Conventions (see ``DESIGN.md``):
+Conventions (as in the README):
 
 * ``p = [[cos d, -sin d], [sin d, cos d]]`` with ``d = 2 pi / K``, applied as
   ``f_pose(theta + d) = p f_pose(theta)``. Orbit element ``k`` is ``p^k f_pose``.
@@ -204,7 +204,7 @@ class OrbitNetConfig:
             updates is what runs out first (the paper's schedule decays the learning
             rate only every 10,000 steps), so the preset takes the narrower widths. With
             the renderer on the same cores (288 views at the 2,500-11,000 views/s that
-            DESIGN.md reports, roughly 0.03-0.1 s) that is an estimated 0.2-0.25 s a
+            the design notes report, roughly 0.03-0.1 s) that is an estimated 0.2-0.25 s a
             step: 15,000 or more steps (a quarter of a million pairs) an hour, against
             about 9,000 for the wider network. Decoding 8 rather than 6 views costs about
             15 % more a step and gives 8 x 2 x 16 = 256 reconstructions a step over the
