@@ -114,8 +114,15 @@ def memory_limit() -> int:
     return int(_render.memory_limit()[0])
 
 
+# Values blended at a time by composite(): float32 temporaries of 4 MiB, however large the input.
+_COMPOSITE_BLOCK = 1 << 20
+
+
 def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
     """Alpha-blend premultiplied RGBA renders onto a background.
+
+    Blends block by block, so its memory is the output's plus a few MiB (a contact sheet of
+    100,000 views blended at once needed eight times the renders' size in float temporaries).
 
     Parameters
     ----------
@@ -129,10 +136,31 @@ def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
     images = np.asarray(images)
     if images.dtype != np.uint8 or images.shape[-1] != 4:
         raise ValueError(f"images must be uint8 (..., H, W, 4), got {images.dtype} {images.shape}")
-    rgb = images[..., :3].astype(np.float32)
-    alpha = images[..., 3:].astype(np.float32) / 255.0
-    out = rgb + (1.0 - alpha) * np.asarray(background, dtype=np.float32)
-    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+    bg = np.asarray(background, dtype=np.float32)
+    shape = np.broadcast_shapes(images.shape[:-1] + (3,), bg.shape)
+    out = np.empty(shape, np.uint8)
+    if out.size == 0:
+        return out
+    rgb = np.broadcast_to(images[..., :3], shape)
+    alpha = np.broadcast_to(images[..., 3:], shape[:-1] + (1,))
+    bg = np.broadcast_to(bg, shape)
+    # Split at the first axis whose trailing block is small enough, then step along that axis.
+    axis = 0
+    while axis < len(shape) - 1 and int(np.prod(shape[axis + 1:])) > _COMPOSITE_BLOCK:
+        axis += 1
+    step = max(1, _COMPOSITE_BLOCK // int(np.prod(shape[axis + 1:])))
+    for lead in np.ndindex(*shape[:axis]):
+        for start in range(0, shape[axis], step):
+            at = lead + (slice(start, start + step),)
+            a = alpha[at].astype(np.float32)
+            a /= 255.0
+            np.subtract(1.0, a, out=a)
+            c = rgb[at].astype(np.float32)
+            c += a * bg[at]
+            c += 0.5
+            np.clip(c, 0, 255, out=c)
+            out[at] = c.astype(np.uint8)
+    return out
 
 
 class Renderer:

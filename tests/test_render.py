@@ -380,6 +380,31 @@ def test_composite_blends_premultiplied_colour():
         composite(np.zeros((2, 2, 3), np.uint8), 0)
 
 
+def test_composite_memory_stays_near_the_output_size():
+    # A contact sheet of 100,000 views (orbitnet render --azimuths 100000) was OOM-killed in
+    # composite: its float temporaries took eight times the renders' size (24 GB). Block by
+    # block, the peak is the output plus a few MiB, and the result is the same.
+    import tracemalloc
+
+    rng = np.random.default_rng(0)
+    imgs = rng.integers(0, 256, (1, 4000, 32, 32, 4), dtype=np.uint8)  # 16 MiB of renders
+    tracemalloc.start()
+    try:
+        out = composite(imgs, 255.0)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert out.shape == (1, 4000, 32, 32, 3)
+    assert peak < out.nbytes + (16 << 20), f"peak {peak / 2**20:.0f} MiB for {out.nbytes / 2**20:.0f} MiB of output"
+    # Same values as blending everything at once, with every kind of background.
+    for background in (255.0, rng.uniform(0, 255, (32, 32, 3)), np.array([10.0, 20.0, 30.0])):
+        rgb = imgs[0, :50, ..., :3].astype(np.float32)
+        alpha = imgs[0, :50, ..., 3:].astype(np.float32) / 255.0
+        want = np.clip(rgb + (1.0 - alpha) * np.asarray(background, np.float32) + 0.5, 0, 255).astype(np.uint8)
+        assert np.array_equal(composite(imgs[0, :50], background), want)
+    assert composite(imgs[0, 0], np.zeros((2, 32, 32, 3))).shape == (2, 32, 32, 3)  # background broadcasts
+
+
 # -- memory bound --------------------------------------------------------------------------------
 
 def test_a_request_beyond_memory_is_refused_before_allocating(renderer, monkeypatch):
