@@ -903,6 +903,11 @@ class Trainer:
     Under ``torchrun`` the trainer joins the process group (:func:`init_distributed`), wraps
     the model in ``DistributedDataParallel``, and only rank 0 writes checkpoints, logs and
     plots. Every rank must be given (or build) its own data stream for its rank.
+
+    For a reproducible run, construction seeds the process-wide RNGs of ``torch``, ``numpy``
+    and ``random`` from ``config.seed`` (and the rank), and :meth:`fit` restores them from the
+    checkpoint on resume: code that shares the process and relies on those RNGs sees them
+    reseeded.
     """
 
     def __init__(self, config: TrainConfig, model_config: Optional[OrbitNetConfig] = None,
