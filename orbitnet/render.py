@@ -9,7 +9,8 @@ Conventions (shared with the C++ core and ``render_orbits``):
 * Elevation: the camera's angle above the ground plane, degrees in [-90, 90].
 * Images: uint8 RGBA, shape ``(B, E, K, H, W, 4)``, row 0 the top of the image. RGB is the
   shaded colour over black (premultiplied by coverage) and alpha is coverage, so compositing on
-  a background is ``rgb + (1 - alpha) * background`` (see :func:`composite`).
+  a background is ``rgb + (1 - alpha) * background`` (see :func:`composite`). Image files such
+  as PNG hold straight alpha instead: :func:`save_image` converts (:func:`unpremultiply`).
 * Memory: a call whose images and framebuffers would not fit in memory (:func:`memory_limit`)
   raises ``ValueError`` before anything is allocated.
 
@@ -35,8 +36,8 @@ import numpy as np
 from . import _render
 from ._render import RenderError
 
-__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite", "memory_limit",
-           "library_versions", "list_egl_devices", "import_helper_path"]
+__all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite", "unpremultiply",
+           "save_image", "memory_limit", "library_versions", "list_egl_devices", "import_helper_path"]
 
 
 class RenderWarning(UserWarning):
@@ -161,6 +162,75 @@ def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
             np.clip(c, 0, 255, out=c)
             out[at] = c.astype(np.uint8)
     return out
+
+
+def unpremultiply(images: np.ndarray) -> np.ndarray:
+    """Premultiplied RGBA renders as straight alpha, what PNG files hold.
+
+    ``rgb * 255 / alpha`` rounded to the nearest level, black where alpha is 0. The conversion
+    is exact in the other direction: premultiplying the result again as
+    :func:`orbitnet.data.read_image` does (``(rgb * alpha + 127) // 255``) gives the render
+    back, pixel for pixel.
+
+    Parameters
+    ----------
+    images : ndarray, uint8, shape (..., 4)
+        Premultiplied, as :meth:`Renderer.render_orbits` returns.
+
+    Returns
+    -------
+    ndarray, uint8, shape (..., 4)
+    """
+    images = np.asarray(images)
+    if images.dtype != np.uint8 or images.ndim == 0 or images.shape[-1] != 4:
+        raise ValueError(f"images must be uint8 (..., 4) RGBA, got {images.dtype} {images.shape}")
+    alpha = images[..., 3:].astype(np.uint16)
+    rgb = images[..., :3].astype(np.uint16) * 255  # at most 65025: uint16 holds it, and + alpha // 2
+    rgb += alpha // 2
+    rgb //= np.maximum(alpha, 1)
+    np.minimum(rgb, 255, out=rgb)  # colour above coverage is not premultiplied: clip, as a PNG must
+    rgb[np.broadcast_to(alpha == 0, rgb.shape)] = 0
+    out = images.copy()
+    out[..., :3] = rgb
+    return out
+
+
+def save_image(path: str | os.PathLike, image: np.ndarray, premultiplied: bool = True) -> str:
+    """Write one render as an image file with straight alpha (PNG), as viewers and readers expect.
+
+    :meth:`Renderer.render_orbits` returns premultiplied colour; PNG holds straight alpha, and
+    readers (``orbitnet compare``, :func:`orbitnet.pose.prepare_images`, image viewers)
+    premultiply again on reading, so a render saved as it is (``PIL.Image.fromarray(img).save``)
+    comes back darker at its anti-aliased edges. This converts first (:func:`unpremultiply`):
+    the file read back through :func:`orbitnet.pose.prepare_images` is the render it was saved
+    from.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file to write; PNG (or another format PIL writes with an alpha channel) for RGBA.
+    image : ndarray, uint8, shape (H, W, 4) or (H, W, 3)
+        One view, e.g. ``imgs[b, e, k]``. RGB is written as it is.
+    premultiplied : bool
+        Whether RGBA ``image`` holds premultiplied colour (default, as renders do); ``False``
+        writes straight-alpha data unchanged.
+
+    Returns
+    -------
+    str
+        The path written.
+    """
+    from PIL import Image
+
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or image.ndim != 3 or image.shape[-1] not in (3, 4):
+        raise ValueError(f"image must be one uint8 view (H, W, 4) or (H, W, 3), got {image.dtype} {image.shape}"
+                         " (index a batch of renders, e.g. imgs[b, e, k])")
+    if image.shape[-1] == 4 and premultiplied:
+        image = unpremultiply(image)
+    path = os.fspath(path)
+    Image.fromarray(np.ascontiguousarray(image), "RGBA" if image.shape[-1] == 4 else "RGB").save(path)
+    return path
 
 
 class Renderer:

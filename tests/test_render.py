@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from orbitnet import meshes
-from orbitnet.render import Lighting, MeshRef, RenderError, Renderer, RenderWarning, composite, memory_limit
+from orbitnet.render import (Lighting, MeshRef, RenderError, Renderer, RenderWarning, composite, memory_limit,
+                             save_image, unpremultiply)
 
 from conftest import box_arrays, coverage
 
@@ -403,6 +404,62 @@ def test_composite_memory_stays_near_the_output_size():
         want = np.clip(rgb + (1.0 - alpha) * np.asarray(background, np.float32) + 0.5, 0, 255).astype(np.uint8)
         assert np.array_equal(composite(imgs[0, :50], background), want)
     assert composite(imgs[0, 0], np.zeros((2, 32, 32, 3))).shape == (2, 32, 32, 3)  # background broadcasts
+
+
+def test_unpremultiply_is_undone_exactly_by_premultiplying():
+    # Every valid premultiplied pair (colour <= coverage): straight alpha, then premultiplied
+    # again as orbitnet.data.read_image does, gives the colour back.
+    p, a = np.meshgrid(np.arange(256), np.arange(256), indexing="ij")
+    valid = p <= a
+    px = np.zeros((int(valid.sum()), 4), np.uint8)
+    px[:, 0] = px[:, 1] = px[:, 2] = p[valid]
+    px[:, 3] = a[valid]
+    straight = unpremultiply(px)
+    assert np.array_equal(straight[:, 3], px[:, 3])
+    back = (straight[:, :3].astype(np.uint16) * straight[:, 3:] + 127) // 255
+    assert np.array_equal(back, px[:, :3])
+    # Values: half-covered 64 is a straight 128; no coverage is black; full coverage is unchanged.
+    few = np.array([[64, 32, 0, 128], [0, 0, 0, 0], [200, 10, 255, 255], [1, 0, 0, 3]], np.uint8)
+    assert unpremultiply(few).tolist() == [[128, 64, 0, 128], [0, 0, 0, 0], [200, 10, 255, 255], [85, 0, 0, 3]]
+    with pytest.raises(ValueError, match=r"images must be uint8 \(\.\.\., 4\) RGBA"):
+        unpremultiply(np.zeros((2, 3), np.uint8))
+
+
+def test_save_image_writes_straight_alpha_that_reads_back_as_the_render(renderer, tmp_path):
+    import torch
+    from PIL import Image
+
+    from orbitnet.pose import prepare_images
+
+    m = renderer.add(meshes.procedural_car(3))
+    img = renderer.render_orbits([m], azimuths=[30.0], elevations=[20])[0, 0, 0]  # (32, 32, 4)
+    renderer.unload(m)
+    edge = (img[..., 3] > 0) & (img[..., 3] < 255)
+    assert edge.sum() > 20  # anti-aliased edges, where straight and premultiplied colour differ
+    path = save_image(tmp_path / "view.png", img)
+    with Image.open(path) as f:
+        assert f.mode == "RGBA"
+        stored = np.array(f)
+    assert np.array_equal(stored[..., 3], img[..., 3])
+    lit = edge & (img[..., :3].max(axis=-1) > 0)
+    assert np.all(stored[lit, :3] >= img[lit, :3]) and np.any(stored[lit, :3] > img[lit, :3])
+    # Read back as `orbitnet compare` reads files: the in-memory render, exactly.
+    want, _ = prepare_images(img, 32)
+    back, _ = prepare_images(path, 32)
+    assert torch.equal(back, want)
+    # Saved as it is, the premultiplied colour is premultiplied again: edges come back darker.
+    Image.fromarray(img).save(tmp_path / "naive.png")
+    naive, _ = prepare_images(tmp_path / "naive.png", 32)
+    assert (naive < want - 1e-6).any()
+    # RGB is written as it is; straight-alpha data with premultiplied=False too.
+    save_image(tmp_path / "rgb.png", composite(img, 0))
+    with Image.open(tmp_path / "rgb.png") as f:
+        assert f.mode == "RGB" and np.array_equal(np.array(f), composite(img, 0))
+    save_image(tmp_path / "straight.png", stored, premultiplied=False)
+    with Image.open(tmp_path / "straight.png") as f:
+        assert np.array_equal(np.array(f), stored)
+    with pytest.raises(ValueError, match=r"image must be one uint8 view .* imgs\[b, e, k\]"):
+        save_image(tmp_path / "batch.png", np.zeros((2, 32, 32, 4), np.uint8))
 
 
 # -- memory bound --------------------------------------------------------------------------------
