@@ -3,8 +3,9 @@
  * \file mesh.hpp
  * \brief Triangle meshes on the CPU: import with assimp, normalise to the canonical frame.
  *
- * Canonical frame (DESIGN.md): right-handed, z up, the car's front towards +x and its left side
- * towards +y, centred on the bounding-box centre and scaled to a unit bounding sphere.
+ * Canonical frame (README.md, "The renderer"): right-handed, z up, the car's front towards +x
+ * and its left side towards +y, centred on the bounding-box centre and scaled to a unit
+ * bounding sphere.
  */
 #include <array>
 #include <cstdint>

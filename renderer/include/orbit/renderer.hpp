@@ -1,13 +1,14 @@
 #pragma once
 /**
  * \file renderer.hpp
- * \brief Batched turntable-orbit rendering into one tiled framebuffer.
+ * \brief Batched turntable-orbit rendering, one framebuffer layer per view.
  *
- * Geometry of a view (DESIGN.md): the object, normalised to the unit bounding sphere, is rotated
- * about +z by its azimuth (counter-clockwise seen from above); the camera stays on the +x side of
- * the x-z plane at `distance`, raised by the elevation, looking at the origin with +z up. At
- * azimuth 0 the camera therefore faces the car's front; at azimuth 90 it sees the car's right
- * side. Lights are fixed in the world: the object turns under them as on a real turntable.
+ * Geometry of a view (README.md, "The renderer"): the object, normalised to the unit bounding
+ * sphere, is rotated about +z by its azimuth (counter-clockwise seen from above); the camera
+ * stays on the +x side of the x-z plane at `distance`, raised by the elevation, looking at the
+ * origin with +z up. At azimuth 0 the camera therefore faces the car's front; at azimuth 90 it
+ * sees the car's right side. Lights are fixed in the world: the object turns under them as on a
+ * real turntable.
  *
  * Output layout: uint8 RGBA (B, E, K, H, W, 4), row 0 the top of the image; RGB is shaded colour
  * over black (premultiplied by coverage) and alpha is coverage, so compositing on a background
