@@ -86,7 +86,7 @@ def _cmd_info(args) -> int:
 def _cmd_render(args) -> int:
     from . import meshes
     from .render import Renderer, RenderError
-    from .sheets import save_contact_sheet
+    from .sheets import check_sheet_size, save_contact_sheet
 
     r = Renderer(size=args.size, backend=args.backend, device=args.device)
     info = r.info()
@@ -107,6 +107,7 @@ def _cmd_render(args) -> int:
     if not refs:
         print("orbitnet: nothing to render (give mesh files, directories or --builtin)", file=sys.stderr)
         return 1
+    check_sheet_size(len(refs), args.azimuths, args.size)  # before minutes of rendering
     az = np.arange(args.azimuths) * 360.0 / args.azimuths
     t0 = time.perf_counter()
     imgs = r.render_orbits(refs, azimuths=args.azimuths, elevations=[args.elevation])

@@ -40,6 +40,32 @@ def grid(images: np.ndarray, background: float = 255.0, pad: int = 2) -> np.ndar
     return out
 
 
+#: The longest side of a contact sheet, in pixels (matplotlib's Agg backend draws at most
+#: 2^16 - 1; a sheet of thousands of views is not worth looking at anyway).
+MAX_SHEET_PIXELS = 32768
+
+
+def _layout(R: int, C: int, H: int, W: int, row_labels: bool, col_labels: bool, title: bool):
+    """Inches of the label margins and of the tiles: (left, top, width, height); raises
+    ``ValueError`` when the sheet would be too large to draw."""
+    scale = max(1.0, 96.0 / H)  # small renders are shown at least 96 px a tile
+    left = 1.6 if row_labels else 0.1           # inches for row labels
+    top = (0.35 if title else 0.0) + (0.3 if col_labels else 0.05)
+    img_w, img_h = (C * (W + 2) + 2) * scale / 100, (R * (H + 2) + 2) * scale / 100
+    w, h = (img_w + left + 0.1) * 100, (img_h + top + 0.1) * 100
+    if max(w, h) > MAX_SHEET_PIXELS:
+        raise ValueError(f"a contact sheet of {R} x {C} views of {W}x{H} would be {w:.0f} x {h:.0f} "
+                         f"pixels, more than the {MAX_SHEET_PIXELS} a side it can have: show fewer "
+                         "views (render_orbits writes any number of them as separate images)")
+    return left, top, img_w, img_h
+
+
+def check_sheet_size(rows: int, cols: int, size: int) -> None:
+    """``ValueError`` if a labelled sheet of ``rows`` x ``cols`` views of ``size`` pixels could not
+    be drawn: call it before rendering the views."""
+    _layout(rows, cols, size, size, True, True, True)
+
+
 def save_contact_sheet(path: str | os.PathLike, images: np.ndarray, row_labels: Sequence[str] = (),
                        col_labels: Sequence[str] = (), title: str | None = None,
                        background: float = 255.0) -> str:
@@ -63,13 +89,14 @@ def save_contact_sheet(path: str | os.PathLike, images: np.ndarray, row_labels: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tiles = grid(images, background)
-    R, C, H, W = np.asarray(images).shape[:4]
-    scale = max(1.0, 96.0 / H)  # small renders are shown at least 96 px a tile
-    left = 1.6 if len(row_labels) else 0.1           # inches for row labels
-    top = (0.35 if title else 0.0) + (0.3 if len(col_labels) else 0.05)
-    img_w, img_h = tiles.shape[1] * scale / 100, tiles.shape[0] * scale / 100
+    shape = np.shape(images)
+    if len(shape) != 5:
+        raise ValueError(f"images must have shape (R, C, H, W, 3|4), got {shape}")
+    R, C, H, W = shape[:4]
+    (left, top, img_w, img_h), scale = _layout(R, C, H, W, len(row_labels) > 0, len(col_labels) > 0,
+                                               bool(title)), max(1.0, 96.0 / H)
     fig_w, fig_h = img_w + left + 0.1, img_h + top + 0.1
+    tiles = grid(images, background)
     fig = plt.figure(figsize=(fig_w, fig_h), dpi=100)
     ax = fig.add_axes([left / fig_w, 0.1 / fig_h, img_w / fig_w, img_h / fig_h])
     ax.imshow(tiles, interpolation="nearest")
