@@ -20,6 +20,7 @@ Conventions (as in the README):
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, fields
 from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
@@ -107,8 +108,14 @@ class OrbitNetConfig:
     unit_swap: float = 1.0
 
     def __post_init__(self) -> None:
-        self.conv_widths = tuple(self.conv_widths)
-        self.fc_widths = tuple(self.fc_widths)
+        def plain(v: Any) -> Any:  # numpy integers become ints (they are saved in checkpoints)
+            integer = isinstance(v, numbers.Integral) and not isinstance(v, (bool, int))
+            return int(v) if integer else v
+
+        self.conv_widths = tuple(plain(w) for w in self.conv_widths)
+        self.fc_widths = tuple(plain(w) for w in self.fc_widths)
+        for name in ("image_size", "in_channels", "id_dim", "pose_dim", "K", "decode_views"):
+            setattr(self, name, plain(getattr(self, name)))
         if isinstance(self.unit_swap, bool):
             self.unit_swap = float(self.unit_swap)
         self._validate()

@@ -60,6 +60,15 @@ def test_preset_overrides():
     assert (cfg.K, cfg.decode_views, cfg.conv_widths) == (24, 4, (16, 32, 64, 128))
 
 
+def test_numpy_integers_become_plain_ints():
+    import numpy as np
+
+    cfg = OrbitNetConfig.preset("cpu", K=np.int64(24), conv_widths=np.array([8, 16, 32, 64]))
+    assert cfg.K == 24 and type(cfg.K) is int and all(type(w) is int for w in cfg.conv_widths)
+    with pytest.raises(ValueError, match="K must be a positive integer"):
+        OrbitNetConfig(K=np.float64(36))
+
+
 @pytest.mark.parametrize("name", ["paper", "cpu"])
 def test_config_round_trip(name):
     cfg = OrbitNetConfig.preset(name, unit_swap=0.5)
