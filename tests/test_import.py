@@ -37,10 +37,24 @@ def test_obj_ply_gltf_give_the_same_views_as_the_arrays(r, tmp_path):
         m = r.load(path, **axes)
         assert m.triangles == car.n_faces, fmt
         got = r.render_orbits([m], azimuths=[0.0, 90.0], elevations=[15], lighting=FLAT)
-        # Same silhouette and colours (vertex colours survive every format).
-        assert np.abs(got[..., 3].astype(int) - ref[..., 3]).mean() < 1.0, fmt
-        assert np.abs(got.astype(int) - ref).mean() < 2.0, fmt
+        # Same silhouette and colours (vertex colours survive every format, face by face).
+        assert np.abs(got.astype(int) - ref).max() <= 2, fmt
         r.unload(m)
+
+
+@pytest.mark.parametrize("make", [meshes.cube, meshes.tetrahedron])
+@pytest.mark.parametrize("fmt", ["ply", "obj", "gltf"])
+def test_vertex_colours_stay_on_their_faces(r, tmp_path, make, fmt):
+    # Faces of different colours meet at shared corners; assimp 5.2's JoinIdenticalVertices
+    # ignores colours and merged those corners, blending the faces' colours (the cube's top,
+    # blue, came out [122 56 138]).
+    mesh = make()
+    axes = {"up": "+z", "forward": "+x"} if fmt == "obj" else {}
+    m = r.load(getattr(mesh, f"save_{fmt}")(tmp_path / f"{mesh.name}.{fmt}"), **axes)
+    views = dict(azimuths=[45.0, 135.0, 225.0, 315.0], elevations=[30, -30], lighting=FLAT)
+    ref = r.render_orbits([r.add(mesh)], **views)
+    got = r.render_orbits([m], **views)
+    assert np.abs(got.astype(int) - ref).max() <= 2, (fmt, mesh.name)
 
 
 def test_obj_default_axes_are_y_up_front_minus_z(r, tmp_path):

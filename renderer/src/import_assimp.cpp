@@ -82,6 +82,17 @@ MeshData import_mesh_in_process(const std::string& path) {
     const aiScene* scene = importer.ReadFile(path, flags);
     ORBIT_CHECK(scene, path, ": assimp could not import the file: ", importer.GetErrorString());
     ORBIT_CHECK(scene->mNumMeshes > 0, path, ": the scene contains no meshes");
+    // assimp 5.2's JoinIdenticalVertices ignores vertex colours: corners of differently coloured
+    // faces that share a position and normal are merged and take one face's colour. A file with
+    // vertex colours is therefore imported again without the join (files without them, such as
+    // the TORCS cars, keep the first import unchanged).
+    bool has_colors = false;
+    for (unsigned mi = 0; mi < scene->mNumMeshes; ++mi) has_colors |= scene->mMeshes[mi]->mColors[0] != nullptr;
+    if (has_colors) {
+        scene = importer.ReadFile(path, flags & ~unsigned(aiProcess_JoinIdenticalVertices));
+        ORBIT_CHECK(scene, path, ": assimp could not import the file: ", importer.GetErrorString());
+        ORBIT_CHECK(scene->mNumMeshes > 0, path, ": the scene contains no meshes");
+    }
 
     MeshData out;
     out.name = path;

@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "orbit/check.hpp"
 #include "orbit/renderer.hpp"
@@ -184,6 +185,33 @@ int main() {
     }
     EXPECT(throws<orbit::RenderError>([&] { orbit::import_mesh_isolated("/nonexistent.obj", ORBIT_IMPORT_HELPER, 5); },
                                       "no such file"));
+
+    {
+        // Vertex colours stay on their faces: two triangles of a PLY without normals meet at a
+        // shared edge; each corner keeps its own triangle's colour (assimp 5.2's vertex join
+        // ignores colours and merged the shared corners).
+        char dir[] = "/tmp/orbit_test_XXXXXX";
+        EXPECT(mkdtemp(dir) != nullptr);
+        const std::string ply = std::string(dir) + "/two.ply";
+        FILE* f = std::fopen(ply.c_str(), "w");
+        std::fputs("ply\nformat ascii 1.0\nelement vertex 6\nproperty float x\nproperty float y\n"
+                   "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+                   "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+                   "0 0 0 255 0 0\n1 0 0 255 0 0\n0 1 0 255 0 0\n"
+                   "1 0 0 0 0 255\n0 1 0 0 0 255\n0 0 1 0 0 255\n3 0 1 2\n3 3 4 5\n", f);
+        std::fclose(f);
+        orbit::MeshData c = orbit::import_mesh_in_process(ply);
+        EXPECT(c.triangle_count() == 2);
+        for (size_t t = 0; t < c.triangle_count(); ++t) {
+            const uint8_t* first = c.vertices[c.indices[t * 3]].color;
+            for (int k = 1; k < 3; ++k) {
+                const uint8_t* col = c.vertices[c.indices[t * 3 + size_t(k)]].color;
+                EXPECT(col[0] == first[0] && col[1] == first[1] && col[2] == first[2]);
+            }
+        }
+        std::remove(ply.c_str());
+        rmdir(dir);
+    }
 
     std::printf(failures ? "%d check(s) failed\n" : "all checks passed\n", failures);
     return failures ? 1 : 0;

@@ -90,8 +90,10 @@ void default_axes(const std::string& path, Axis* up, Axis* forward);
  * \brief Import a mesh file in this process with assimp and decode its textures.
  *
  * Flattens the node hierarchy, triangulates, generates normals where absent, keeps per-material
- * diffuse colour and diffuse texture (relative to the mesh file, or embedded). Missing textures
- * are recorded in `warnings` and the material colour is used. Throws RenderError naming the file.
+ * diffuse colour and diffuse texture (relative to the mesh file, or embedded), and vertex colours
+ * face by face (a file with vertex colours is imported without assimp's vertex join, which in
+ * assimp 5.2 merges corners of differently coloured faces). Missing textures are recorded in
+ * `warnings` and the material colour is used. Throws RenderError naming the file.
  * No axis mapping or normalisation is done here (see prepare_mesh()).
  *
  * assimp itself can crash or loop on malformed files: callers that must survive that use
