@@ -25,6 +25,7 @@ Example
 """
 from __future__ import annotations
 
+import itertools
 import os
 import warnings
 from dataclasses import asdict, dataclass, fields
@@ -63,12 +64,18 @@ class Lighting:
 
 @dataclass(frozen=True)
 class MeshRef:
-    """A mesh resident in one :class:`Renderer`'s GPU cache."""
+    """A mesh resident in one :class:`Renderer`'s GPU cache.
+
+    Handles count from 1 in every renderer, so the same handle names different meshes in two
+    renderers: a ref records the renderer that made it (``renderer_id``), and any other renderer
+    refuses it with ``ValueError``. A bare integer handle is taken as it is.
+    """
 
     handle: int
     name: str
     triangles: int
     textures: int
+    renderer_id: int = 0  # Renderer._id of its renderer; 0: not recorded (checked like an int)
 
     def __int__(self) -> int:
         return self.handle
@@ -233,6 +240,9 @@ def save_image(path: str | os.PathLike, image: np.ndarray, premultiplied: bool =
     return path
 
 
+_renderer_ids = itertools.count(1)  # MeshRef.renderer_id: which renderer a ref belongs to
+
+
 class Renderer:
     """A GPU-resident mesh cache and the batched orbit renderer drawing from it.
 
@@ -273,6 +283,7 @@ class Renderer:
         if device is not None and (isinstance(device, bool) or not isinstance(device, (int, np.integer)) or device < 0):
             raise ValueError(f"device must be a non-negative integer or None, got {device!r}")
         self._pid = os.getpid()
+        self._id = next(_renderer_ids)
         self._impl = _render.Renderer(int(size), int(supersample), int(texture_size), str(backend),
                                       -1 if device is None else int(device), bool(require_hardware))
         self.size = int(size)
@@ -289,7 +300,24 @@ class Renderer:
         handle, messages, triangles, textures = result
         for message in messages:
             warnings.warn(message, RenderWarning, stacklevel=3)
-        return MeshRef(int(handle), name, int(triangles), int(textures))
+        return MeshRef(int(handle), name, int(triangles), int(textures), self._id)
+
+    def _handle(self, mesh, what: str) -> int:
+        """The handle of a MeshRef of this renderer or of an integer; ValueError naming `what`."""
+        if isinstance(mesh, MeshRef):
+            if mesh.renderer_id not in (0, self._id):
+                raise ValueError(
+                    f"{what} ({mesh.name!r}, handle {mesh.handle}) belongs to another Renderer: handles "
+                    "are numbered per renderer, so here it would name a different mesh; load or add the "
+                    "mesh in this renderer")
+            handle = mesh.handle
+        elif isinstance(mesh, (int, np.integer)) and not isinstance(mesh, (bool, np.bool_)):
+            handle = int(mesh)
+        else:
+            raise ValueError(f"{what} must be a MeshRef or an integer handle, got {type(mesh).__name__} {mesh!r:.80}")
+        if not 0 <= handle < 2**32:
+            raise ValueError(f"unknown mesh handle {handle} ({what}): handles are integers in [1, 2**32)")
+        return handle
 
     # -- meshes --------------------------------------------------------------------------------
     def load(self, path: str | os.PathLike, up: str = "auto", forward: str = "auto",
@@ -407,9 +435,13 @@ class Renderer:
                              name=mesh.name, normalize=normalize)
 
     def unload(self, mesh: MeshLike) -> None:
-        """Free a mesh's GPU storage; the handle becomes invalid."""
+        """Free a mesh's GPU storage; the handle becomes invalid.
+
+        ``mesh`` is a MeshRef of this renderer (one of another renderer raises ``ValueError``)
+        or an integer handle.
+        """
         self._check_process()
-        self._impl.unload(int(mesh))
+        self._impl.unload(self._handle(mesh, "mesh"))
 
     # -- rendering -----------------------------------------------------------------------------
     def render_orbits(self, meshes: Sequence[MeshLike] | MeshLike, azimuths: int | Sequence[float] = 36,
@@ -423,7 +455,8 @@ class Renderer:
 
         Parameters
         ----------
-        meshes : sequence of MeshRef (B of them; a mesh may repeat)
+        meshes : MeshRef or int, or a sequence of them (B; a mesh may repeat)
+            Meshes of this renderer: a MeshRef of another renderer raises ``ValueError``.
         azimuths : int or sequence of float
             ``K`` gives the orbit ``k * 360 / K`` for k in [0, K); a sequence gives the K azimuth
             offsets in degrees directly (continuous values, or a subset of orbit views).
@@ -464,7 +497,14 @@ class Renderer:
         self._check_process()
         if isinstance(meshes, (MeshRef, int, np.integer)):
             meshes = [meshes]
-        handles = [int(m) for m in meshes]
+        try:
+            if isinstance(meshes, (str, bytes)):
+                raise TypeError
+            meshes = list(meshes)
+        except TypeError:
+            raise ValueError("meshes must be a MeshRef, an integer handle or a sequence of them, "
+                             f"got {type(meshes).__name__} {meshes!r:.80}") from None
+        handles = [self._handle(m, f"meshes[{i}]") for i, m in enumerate(meshes)]
         B = len(handles)
         if isinstance(azimuths, (bool, np.bool_)):
             raise ValueError(f"azimuths must be an int or a sequence of degrees, got {azimuths!r}")

@@ -544,6 +544,24 @@ def test_meshref_is_usable_as_int(renderer):
     renderer.unload(m)
 
 
+def test_a_meshref_of_another_renderer_is_refused():
+    # Handles count from 1 in every renderer: B's first mesh has the handle of A's first mesh,
+    # and was drawn (or unloaded) in its place.
+    a, b = Renderer(size=16), Renderer(size=16)
+    cube, tetra = a.add(meshes.cube()), b.add(meshes.tetrahedron())
+    assert cube.handle == tetra.handle
+    for call in (lambda: a.render_orbits([cube, tetra], azimuths=1), lambda: a.render_orbits(tetra, azimuths=1),
+                 lambda: a.unload(tetra)):
+        with pytest.raises(ValueError, match=r"(meshes\[1\]|meshes\[0\]|mesh) \('tetrahedron', handle 1\) "
+                                             r"belongs to another Renderer"):
+            call()
+    # Nothing was unloaded or drawn in its place; each renderer still draws its own mesh.
+    assert a.render_orbits([cube], azimuths=1).shape == (1, 1, 1, 16, 16, 4)
+    assert b.render_orbits([tetra], azimuths=1).shape == (1, 1, 1, 16, 16, 4)
+    a.unload(cube)
+    b.unload(tetra)
+
+
 def test_egl_devices_are_listed_and_a_bad_index_is_refused():
     from orbitnet.render import list_egl_devices
 
