@@ -240,6 +240,23 @@ def save_image(path: str | os.PathLike, image: np.ndarray, premultiplied: bool =
     return path
 
 
+def _colors_uint8(c: np.ndarray) -> np.ndarray:
+    """Vertex colours as uint8: integers taken as 0-255 levels, floats as [0, 1] (add_mesh)."""
+    if c.dtype == np.uint8:
+        return c
+    if np.issubdtype(c.dtype, np.integer):  # as orbitnet.meshes.Mesh reads them
+        if c.size and (c.min() < 0 or c.max() > 255):
+            raise ValueError(f"integer colors must be within [0, 255], got [{c.min()}, {c.max()}]")
+        return c.astype(np.uint8)
+    if not np.issubdtype(c.dtype, np.floating):
+        raise ValueError(f"colors must be integers in [0, 255] or floats in [0, 1], got dtype {c.dtype}")
+    if not np.all(np.isfinite(c)):
+        raise ValueError("colors must be finite (no NaN or inf)")
+    if c.size and (c.min() < 0 or c.max() > 1):
+        raise ValueError(f"float colors must be within [0, 1], got [{c.min():g}, {c.max():g}]")
+    return np.clip(np.rint(c.astype(np.float64) * 255.0), 0, 255).astype(np.uint8)
+
+
 _renderer_ids = itertools.count(1)  # MeshRef.renderer_id: which renderer a ref belongs to
 
 
@@ -378,7 +395,8 @@ class Renderer:
         faces : array_like, int, shape (F, 3)
             Triangles indexing ``vertices``.
         colors : array_like, shape (V, 3) or (V, 4), optional
-            Vertex colours, uint8 in [0, 255] or float in [0, 1].
+            Vertex colours: integers (uint8 or any integer dtype) in [0, 255], or floats in
+            [0, 1]. Other values, NaN and inf raise ``ValueError``.
         uvs : array_like, float, shape (V, 2), optional
             Texture coordinates, OpenGL convention: (0, 0) is the bottom-left of the texture.
         texture : array_like, uint8, shape (H, W, 3) or (H, W, 4), optional
@@ -406,17 +424,20 @@ class Renderer:
             c = np.asarray(colors)
             if c.ndim != 2 or c.shape[0] != v.shape[0] or c.shape[1] not in (3, 4):
                 raise ValueError(f"colors must have shape (V, 3) or (V, 4) with V = {v.shape[0]}, got {c.shape}")
-            if c.dtype != np.uint8:
-                if np.issubdtype(c.dtype, np.floating) and (c.min() < 0 or c.max() > 1):
-                    raise ValueError("float colors must be within [0, 1]")
-                c = np.clip(np.rint(c.astype(np.float64) * 255.0), 0, 255).astype(np.uint8)
+            c = _colors_uint8(c)
             if c.shape[1] == 3:
                 c = np.concatenate([c, np.full((c.shape[0], 1), 255, np.uint8)], axis=1)
         t = uv = None
         if uvs is not None:
-            uv = np.asarray(uvs, dtype=np.float32)
+            uv = np.asarray(uvs)
             if uv.shape != (v.shape[0], 2):
                 raise ValueError(f"uvs must have shape (V, 2) with V = {v.shape[0]}, got {uv.shape}")
+            if uv.dtype.kind not in "iuf":
+                raise ValueError(f"uvs must be numbers, got dtype {uv.dtype}")
+            with np.errstate(over="ignore"):
+                uv = uv.astype(np.float32)
+            if not np.all(np.isfinite(uv)):
+                raise ValueError(f"{name}: uvs must be finite (no NaN or inf) in float32")
         if texture is not None:
             if uv is None:
                 raise ValueError("a texture needs uvs")

@@ -359,6 +359,36 @@ def test_bad_colors_and_textures(renderer):
         renderer.add_mesh(v, f, uvs=np.zeros((len(v), 2)), texture=np.zeros((4, 4), np.uint8))
 
 
+def test_integer_colors_are_levels_and_bad_values_are_refused(renderer):
+    # Integer colours of any dtype are 0-255 levels, as orbitnet.meshes.Mesh reads them (int64
+    # went through the float path, * 255 and a clip: every colour came out white).
+    v, f = box_arrays()
+    levels = np.tile([40, 70, 220], (len(v), 1))
+    refs = [renderer.add_mesh(v, f, colors=levels.astype(dtype)) for dtype in (np.uint8, np.int64, np.int16, np.uint32)]
+    imgs = renderer.render_orbits(refs, azimuths=[30.0], elevations=[20], lighting=FLAT)
+    for ref in refs:
+        renderer.unload(ref)
+    want = imgs[:1]
+    for got in imgs[1:]:
+        assert np.array_equal(got, want[0])
+    covered = want[0, 0, 0, ..., 3] == 255
+    assert np.abs(want[0, 0, 0][covered][:, :3].astype(int) - (40, 70, 220)).max() <= 1
+    n = len(v)
+    for kwargs, message in [
+        ({"colors": np.full((n, 3), 300)}, r"integer colors must be within \[0, 255\], got \[300, 300\]"),
+        ({"colors": np.full((n, 3), -1)}, r"integer colors must be within \[0, 255\], got \[-1, -1\]"),
+        ({"colors": np.full((n, 3), np.nan)}, r"colors must be finite \(no NaN or inf\)"),
+        ({"colors": np.full((n, 4), np.inf)}, r"colors must be finite"),
+        ({"colors": np.full((n, 3), "red")}, r"colors must be integers in \[0, 255\] or floats in \[0, 1\], got dtype <U3"),
+        ({"colors": np.ones((n, 3), bool)}, r"colors must be integers .* got dtype bool"),
+        ({"uvs": np.full((n, 2), np.nan)}, r"uvs must be finite"),
+        ({"uvs": np.full((n, 2), 1e39)}, r"uvs must be finite \(no NaN or inf\) in float32"),
+        ({"uvs": np.full((n, 2), None)}, r"uvs must be numbers, got dtype object"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            renderer.add_mesh(v, f, **kwargs)
+
+
 def test_float_colors_and_rgb_are_accepted(renderer):
     v, f = box_arrays()
     m = renderer.add_mesh(v, f, colors=np.tile([0.0, 0.0, 1.0], (len(v), 1)))
