@@ -240,6 +240,31 @@ def save_image(path: str | os.PathLike, image: np.ndarray, premultiplied: bool =
     return path
 
 
+def _number(name: str, value) -> float:
+    """A real number argument (not a bool, a string or None), as float; ValueError naming it."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {type(value).__name__} {value!r:.80}")
+    return float(value)
+
+
+def _flag(name: str, value) -> bool:
+    """A bool argument: truthiness would read cull_backfaces="no" as True."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {type(value).__name__} {value!r:.80}")
+    return bool(value)
+
+
+def _numbers(name: str, value) -> np.ndarray:
+    """A number or an array of numbers as float64; ValueError naming the argument otherwise."""
+    try:
+        a = np.asarray(value)
+    except ValueError:  # ragged nested sequences
+        a = None
+    if a is None or a.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a number or a sequence of numbers, got {value!r:.80}")
+    return a.astype(np.float64)
+
+
 def _colors_uint8(c: np.ndarray) -> np.ndarray:
     """Vertex colours as uint8: integers taken as 0-255 levels, floats as [0, 1] (add_mesh)."""
     if c.dtype == np.uint8:
@@ -302,7 +327,7 @@ class Renderer:
         self._pid = os.getpid()
         self._id = next(_renderer_ids)
         self._impl = _render.Renderer(int(size), int(supersample), int(texture_size), str(backend),
-                                      -1 if device is None else int(device), bool(require_hardware))
+                                      -1 if device is None else int(device), _flag("require_hardware", require_hardware))
         self.size = int(size)
 
     # -- helpers -------------------------------------------------------------------------------
@@ -380,8 +405,8 @@ class Renderer:
             raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
         if isinstance(max_memory_mb, bool) or not isinstance(max_memory_mb, (int, np.integer)) or max_memory_mb < 0:
             raise ValueError(f"max_memory_mb must be a non-negative integer, got {max_memory_mb!r}")
-        result = self._impl.load(path, import_helper_path(), bool(isolate), str(up), str(forward),
-                                 bool(normalize), float(timeout), int(max_memory_mb))
+        result = self._impl.load(path, import_helper_path(), _flag("isolate", isolate), str(up), str(forward),
+                                 _flag("normalize", normalize), float(timeout), int(max_memory_mb))
         return self._ref(result, path)
 
     def add_mesh(self, vertices, faces, colors=None, uvs=None, texture=None, *, name: str = "mesh",
@@ -447,11 +472,15 @@ class Renderer:
             if t.shape[2] == 3:
                 t = np.concatenate([t, np.full(t.shape[:2] + (1,), 255, np.uint8)], axis=2)
         result = self._impl.add_mesh(v.astype(np.float32), f.astype(np.int64), c, uv, t, str(name),
-                                     str(up), str(forward), bool(normalize))
+                                     str(up), str(forward), _flag("normalize", normalize))
         return self._ref(result, str(name))
 
     def add(self, mesh, *, normalize: bool = True) -> MeshRef:
         """Upload an :class:`orbitnet.meshes.Mesh` (built-in and procedural meshes)."""
+        missing = [a for a in ("vertices", "faces", "colors", "uvs", "texture", "name") if not hasattr(mesh, a)]
+        if missing:
+            raise ValueError(f"mesh must be an orbitnet.meshes.Mesh, got {type(mesh).__name__} {mesh!r:.80} "
+                             f"(no {', '.join(missing)}); use add_mesh() for arrays and load() for files")
         return self.add_mesh(mesh.vertices, mesh.faces, mesh.colors, mesh.uvs, mesh.texture,
                              name=mesh.name, normalize=normalize)
 
@@ -534,11 +563,14 @@ class Renderer:
                 raise ValueError(f"azimuths must be at least 1, got {azimuths}")
             offsets, K = None, int(azimuths)  # offsets made after the memory check
         else:
-            offsets = np.asarray(azimuths, dtype=np.float64)
+            offsets = _numbers("azimuths", azimuths)
             if offsets.ndim != 1 or offsets.size == 0:
                 raise ValueError(f"azimuths must be a positive int or a non-empty 1-D sequence, got shape {offsets.shape}")
+            if not np.all(np.isfinite(offsets)):
+                raise ValueError(f"azimuths must be finite degrees, got {offsets[~np.isfinite(offsets)][0]}")
             K = offsets.size
-        elev = np.asarray(elevations, dtype=np.float32)
+        with np.errstate(over="ignore"):  # beyond float32: inf, refused by the range check
+            elev = _numbers("elevations", elevations).astype(np.float32)
         if elev.ndim == 0:
             elev = elev.reshape(1)
         if elev.ndim not in (1, 2) or elev.shape[-1] == 0 or (elev.ndim == 2 and elev.shape[0] != B):
@@ -553,15 +585,18 @@ class Renderer:
             offsets = np.arange(K, dtype=np.float64) * (360.0 / K)
         starts = None
         if start_azimuths is not None:
-            starts = np.broadcast_to(np.asarray(start_azimuths, dtype=np.float64), (B,)) \
-                if np.ndim(start_azimuths) == 0 else np.asarray(start_azimuths, dtype=np.float64)
+            starts = _numbers("start_azimuths", start_azimuths)
+            if starts.ndim == 0:
+                starts = np.broadcast_to(starts, (B,))
             if starts.shape != (B,):
                 raise ValueError(f"start_azimuths must be a scalar or have shape ({B},), got {starts.shape}")
+            if not np.all(np.isfinite(starts)):
+                raise ValueError(f"start_azimuths must be finite degrees, got {starts[~np.isfinite(starts)][0]}")
             # Reduce in double precision so continuous azimuths keep their precision in float32.
             starts = np.mod(starts, 360.0).astype(np.float32)
         scale = None
         if scales is not None:
-            scale = np.asarray(scales, dtype=np.float64)
+            scale = _numbers("scales", scales)
             if scale.shape == (3,):
                 scale = np.broadcast_to(scale, (B, 3))
             if scale.shape != (B, 3):
@@ -573,17 +608,20 @@ class Renderer:
         if lighting is None:
             light = {}
         elif isinstance(lighting, Lighting):
-            light = asdict(lighting)
+            light = {k: _number(f"lighting {k}", v) for k, v in asdict(lighting).items()}
         elif isinstance(lighting, Mapping):
             known = {f.name for f in fields(Lighting)}
             unknown = set(lighting) - known
             if unknown:
                 raise ValueError(f"unknown lighting keys {sorted(unknown)}; known: {sorted(known)}")
-            light = {k: float(v) for k, v in lighting.items()}
+            light = {k: _number(f"lighting {k}", v) for k, v in lighting.items()}
         else:
             raise ValueError(f"lighting must be a Lighting, a mapping or None, got {type(lighting).__name__}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+            raise ValueError(f"seed must be a non-negative integer below 2**64, got {seed!r:.80}")
+        distance = _number("distance", distance)
+        fov = _number("fov", fov)
+        cull_backfaces = _flag("cull_backfaces", cull_backfaces)
         shape = (B, E, K, self.size, self.size, 4)
         if out is None:
             out = np.empty(shape, dtype=np.uint8)
@@ -595,8 +633,10 @@ class Renderer:
                 raise ValueError("out must be C-contiguous and writeable")
         if B == 0:
             return out
-        self._impl.render_orbits(handles, elev, offsets.astype(np.float32), starts, scale, light, float(distance),
-                                 float(fov), int(seed), bool(cull_backfaces), out)
+        with np.errstate(over="ignore"):  # offsets beyond float32 become inf, refused by the core
+            offsets = offsets.astype(np.float32)
+        self._impl.render_orbits(handles, elev, offsets, starts, scale, light, distance, fov, int(seed),
+                                 cull_backfaces, out)
         return out
 
     def memory_needed(self, meshes: int, elevations: int = 1, azimuths: int = 1) -> int:

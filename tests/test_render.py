@@ -301,6 +301,24 @@ def test_bad_renderer_arguments(kwargs, message):
     ({"scales": [1, float("nan"), 1]}, r"scales must be within \(0, 1\]"),
     ({"out": np.zeros((1, 1, 36, 32, 32, 3), np.uint8)}, r"out must be a uint8 array of shape \(1, 1, 36, 32, 32, 4\)"),
     ({"out": np.zeros((1, 1, 36, 32, 32, 4), np.float32)}, r"out must be a uint8 array"),
+    # Each of these was a raw binding/numpy error, a warning, or silently accepted.
+    ({"seed": 2**64}, r"seed must be a non-negative integer below 2\*\*64, got 18446744073709551616"),
+    ({"seed": 1.0}, r"seed must be a non-negative integer"),
+    ({"fov": None}, r"fov must be a number, got NoneType None"),
+    ({"distance": "3"}, r"distance must be a number, got str '3'"),
+    ({"cull_backfaces": "no"}, r"cull_backfaces must be True or False, got str 'no'"),
+    ({"cull_backfaces": 1}, r"cull_backfaces must be True or False, got int 1"),
+    ({"start_azimuths": np.inf}, r"start_azimuths must be finite degrees, got inf"),
+    ({"start_azimuths": [np.nan]}, r"start_azimuths must be finite degrees, got nan"),
+    ({"start_azimuths": "north"}, r"start_azimuths must be a number or a sequence of numbers, got 'north'"),
+    ({"azimuths": [0.0, np.inf]}, r"azimuths must be finite degrees, got inf"),
+    ({"azimuths": [0.0, 1e39]}, r"azimuths must be finite, got inf"),
+    ({"azimuths": ["0"]}, r"azimuths must be a number or a sequence of numbers, got \['0'\]"),
+    ({"elevations": [None]}, r"elevations must be a number or a sequence of numbers, got \[None\]"),
+    ({"elevations": [1e39]}, r"elevations must be within \[-90, 90\] degrees, got inf"),
+    ({"scales": [[1, 1], [1]]}, r"scales must be a number or a sequence of numbers"),
+    ({"lighting": {"ambient": None}}, r"lighting ambient must be a number, got NoneType None"),
+    ({"lighting": Lighting(jitter="0.5")}, r"lighting jitter must be a number, got str '0.5'"),
 ])
 def test_bad_render_arguments(renderer, kwargs, message):
     m = renderer.add(meshes.cube())
@@ -330,6 +348,36 @@ def test_unknown_or_unloaded_mesh(renderer):
         renderer.render_orbits([m])
     with pytest.raises(ValueError, match="unknown mesh handle"):
         renderer.unload(m)
+
+
+@pytest.mark.parametrize("meshes_arg, message", [
+    (None, r"meshes must be a MeshRef, an integer handle or a sequence of them, got NoneType None"),
+    ("car", r"meshes must be a MeshRef, an integer handle or a sequence of them, got str 'car'"),
+    (["car"], r"meshes\[0\] must be a MeshRef or an integer handle, got str 'car'"),
+    ([True], r"meshes\[0\] must be a MeshRef or an integer handle, got bool True"),
+    ([1.0], r"meshes\[0\] must be a MeshRef or an integer handle, got float 1.0"),
+    (-1, r"unknown mesh handle -1 \(meshes\[0\]\): handles are integers in \[1, 2\*\*32\)"),
+    ([2**40], r"unknown mesh handle 1099511627776 \(meshes\[0\]\)"),
+])
+def test_bad_mesh_arguments(renderer, meshes_arg, message):
+    with pytest.raises(ValueError, match=message):
+        renderer.render_orbits(meshes_arg, azimuths=1)
+
+
+def test_bad_unload_and_add_arguments(renderer):
+    with pytest.raises(ValueError, match=r"unknown mesh handle -1 \(mesh\)"):
+        renderer.unload(-1)
+    with pytest.raises(ValueError, match=r"unknown mesh handle 1099511627776 \(mesh\)"):
+        renderer.unload(2**40)
+    with pytest.raises(ValueError, match=r"mesh must be a MeshRef or an integer handle, got str 'car'"):
+        renderer.unload("car")
+    with pytest.raises(ValueError, match=r"mesh must be an orbitnet.meshes.Mesh, got str 'foo' \(no vertices, faces, "
+                                         r"colors, uvs, texture, name\); use add_mesh\(\) for arrays"):
+        renderer.add("foo")
+    with pytest.raises(ValueError, match=r"normalize must be True or False, got str 'no'"):
+        renderer.add(meshes.cube(), normalize="no")
+    with pytest.raises(ValueError, match=r"require_hardware must be True or False, got str 'no'"):
+        Renderer(size=16, require_hardware="no")
 
 
 @pytest.mark.parametrize("build, message", [
