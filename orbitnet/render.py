@@ -136,6 +136,7 @@ def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
     ----------
     images : ndarray, uint8, shape (..., H, W, 4)
     background : ndarray broadcastable to (..., H, W, 3), uint8 or float in [0, 255], or a scalar
+        Levels outside [0, 255], NaN and inf raise ``ValueError``.
 
     Returns
     -------
@@ -144,7 +145,16 @@ def composite(images: np.ndarray, background: np.ndarray | float) -> np.ndarray:
     images = np.asarray(images)
     if images.dtype != np.uint8 or images.shape[-1] != 4:
         raise ValueError(f"images must be uint8 (..., H, W, 4), got {images.dtype} {images.shape}")
-    bg = np.asarray(background, dtype=np.float32)
+    bg = np.asarray(background)
+    if bg.dtype != np.uint8:
+        if bg.dtype.kind not in "iuf":
+            raise ValueError(f"background must be a number or an array of levels in [0, 255], got {background!r:.80}")
+        lo, hi = (bg.min(), bg.max()) if bg.size else (0, 0)  # NaN and inf show in these: no temporaries
+        if not (np.isfinite(lo) and np.isfinite(hi)):
+            raise ValueError("background must be finite (no NaN or inf)")
+        if lo < 0 or hi > 255:
+            raise ValueError(f"background must be within [0, 255], got levels from {lo:g} to {hi:g}")
+    bg = bg.astype(np.float32, copy=False)
     shape = np.broadcast_shapes(images.shape[:-1] + (3,), bg.shape)
     out = np.empty(shape, np.uint8)
     if out.size == 0:

@@ -457,6 +457,15 @@ def test_composite_blends_premultiplied_colour():
     assert abs(int(out[0, 1, 0]) - 150) <= 1 and abs(int(out[0, 1, 1]) - 50) <= 1
     with pytest.raises(ValueError, match="images must be uint8"):
         composite(np.zeros((2, 2, 3), np.uint8), 0)
+    # A NaN background gave garbage with a cast warning; levels outside [0, 255] were clipped.
+    for background, message in [(np.nan, r"background must be finite \(no NaN or inf\)"),
+                                (np.full((2, 2, 3), np.inf), r"background must be finite"),
+                                (300.0, r"background must be within \[0, 255\], got levels from 300 to 300"),
+                                (np.array([0, 128, -1]), r"background must be within \[0, 255\], got levels from -1 to 128"),
+                                ("white", r"background must be a number or an array of levels in \[0, 255\], got 'white'")]:
+        with pytest.raises(ValueError, match=message):
+            composite(img, background)
+    assert tuple(composite(img, np.array([0, 128, 255]))[1, 1]) == (0, 128, 255)  # integer levels are fine
 
 
 def test_composite_memory_stays_near_the_output_size():
