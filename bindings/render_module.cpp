@@ -110,6 +110,8 @@ PYBIND11_MODULE(_render, m) {
         for (const auto& kv : library_versions()) d[py::str(kv.first)] = kv.second;
         return d;
     }, "Versions of assimp and OpenImageIO in use.");
+    m.def("seed_for_object", &seed_for_object, py::arg("seed"), py::arg("index"),
+          "The seed that lights a mesh rendered alone as object `index` of a batch is lit with `seed`.");
     m.def("memory_limit", [] {
         const MemoryLimit l = memory_limit();
         return py::make_tuple(l.bytes, l.source);

@@ -38,7 +38,8 @@ from . import _render
 from ._render import RenderError
 
 __all__ = ["Renderer", "MeshRef", "Lighting", "RenderError", "RenderWarning", "composite", "unpremultiply",
-           "save_image", "memory_limit", "library_versions", "list_egl_devices", "import_helper_path"]
+           "save_image", "memory_limit", "seed_for_object", "library_versions", "list_egl_devices",
+           "import_helper_path"]
 
 
 class RenderWarning(UserWarning):
@@ -51,7 +52,8 @@ class Lighting:
 
     ``azimuth``/``elevation`` give the direction towards the light in degrees. ``jitter`` in
     [0, 1] varies the light per object (direction up to +-90/+-30 degrees, ambient +-0.15,
-    diffuse x(1 +- 0.3)), reproducibly from the ``seed`` of :meth:`Renderer.render_orbits`.
+    diffuse x(1 +- 0.3)), reproducibly from the ``seed`` of :meth:`Renderer.render_orbits` and
+    the object's position in the batch (see :func:`seed_for_object`).
     """
 
     ambient: float = 0.35
@@ -104,6 +106,35 @@ def list_egl_devices() -> list[str]:
 def library_versions() -> dict[str, str]:
     """Versions of the libraries that read mesh and image files (assimp, OpenImageIO)."""
     return dict(_render.library_versions())
+
+
+def seed_for_object(seed: int, index: int) -> int:
+    """The seed that lights one mesh rendered alone as object ``index`` of a batch is lit.
+
+    Lighting jitter is drawn per object from ``seed`` and the object's position in the batch
+    (``meshes[index]``), so the same mesh is lit differently at another position or in another
+    batch. ``render_orbits([m], seed=seed_for_object(seed, b), ...)`` gives, pixel for pixel,
+    the views that ``render_orbits(batch, seed=seed, ...)`` gives ``batch[b] = m`` (with the same
+    lighting, elevations, start azimuth and scale). Without jitter no pixel depends on the
+    position and the seed does not matter.
+
+    Parameters
+    ----------
+    seed : int
+        The batch's seed, in [0, 2**64).
+    index : int
+        The object's position in the batch, >= 0.
+
+    Returns
+    -------
+    int
+        A seed in [0, 2**64).
+    """
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+        raise ValueError(f"seed must be a non-negative integer below 2**64, got {seed!r:.80}")
+    if isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer)) or not 0 <= index < 2**64:
+        raise ValueError(f"index must be a non-negative integer (a position in the batch), got {index!r:.80}")
+    return int(_render.seed_for_object(int(seed), int(index)))
 
 
 def memory_limit() -> int:
@@ -527,7 +558,11 @@ class Renderer:
         lighting : Lighting or mapping, optional
             See :class:`Lighting`.
         seed : int
-            Seeds the per-object lighting jitter (same inputs, same images).
+            Seeds the per-object lighting jitter (same inputs, same images), in [0, 2**64). An
+            object's jitter depends on the seed and on its position b in ``meshes``, so with
+            jitter the same mesh is lit differently at another position; render it alone with
+            ``seed=seed_for_object(seed, b)`` to get its views exactly. Everything else, and
+            every pixel without jitter, is independent of the position in the batch.
         out : ndarray, uint8, shape (B, E, K, H, W, 4), optional
             Written in place (C-contiguous); returned.
         distance : float

@@ -8,7 +8,7 @@ import pytest
 
 from orbitnet import meshes
 from orbitnet.render import (Lighting, MeshRef, RenderError, Renderer, RenderWarning, composite, memory_limit,
-                             save_image, unpremultiply)
+                             save_image, seed_for_object, unpremultiply)
 
 from conftest import box_arrays, coverage
 
@@ -128,6 +128,32 @@ def test_deterministic_and_seeded_lighting_jitter(renderer):
     # Coverage does not depend on lighting.
     assert np.array_equal(a[..., 3], c[..., 3])
     renderer.unload(m)
+
+
+def test_jitter_depends_on_the_batch_position_and_seed_for_object_reproduces_it(renderer):
+    # Each object's jitter is drawn from the seed and its position: the same car at another
+    # position is lit differently, and seed_for_object() renders it alone as it was lit there.
+    car, cube = renderer.add(meshes.procedural_car(3)), renderer.add(meshes.cube())
+    kw = dict(azimuths=[0.0, 100.0], elevations=[-10, 30], lighting=Lighting(jitter=1.0))
+    batch = renderer.render_orbits([cube, cube, car, car], start_azimuths=[0, 0, 20, 20], scales=[0.9, 1.0, 0.8],
+                                   seed=11, **kw)
+    assert not np.array_equal(batch[2], batch[3])
+    for b in (2, 3):
+        alone = renderer.render_orbits([car], start_azimuths=20, scales=[0.9, 1.0, 0.8],
+                                       seed=seed_for_object(11, b), **kw)[0]
+        assert np.array_equal(alone, batch[b]), b
+    assert seed_for_object(11, 0) == 11 and 0 <= seed_for_object(2**64 - 1, 5) < 2**64
+    # Without jitter the position and the seed change nothing.
+    flat = dict(kw, lighting=None)
+    batch = renderer.render_orbits([cube, car, cube, car], seed=11, **flat)
+    alone = renderer.render_orbits([car], seed=5, **flat)[0]
+    assert np.array_equal(batch[1], alone) and np.array_equal(batch[3], alone)
+    with pytest.raises(ValueError, match=r"index must be a non-negative integer \(a position in the batch\), got -1"):
+        seed_for_object(11, -1)
+    with pytest.raises(ValueError, match=r"seed must be a non-negative integer below 2\*\*64"):
+        seed_for_object(2**64, 0)
+    renderer.unload(car)
+    renderer.unload(cube)
 
 
 def test_continuous_start_azimuths_and_offsets_compose(renderer):

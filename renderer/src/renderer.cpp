@@ -113,6 +113,12 @@ uint64_t splitmix64(uint64_t& state) {
     z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
     return z ^ (z >> 31);
 }
+/// The lighting-jitter RNG state of object b (OrbitRequest::seed); the multiplier is odd.
+constexpr uint64_t kJitterMultiplier = 0x100000001B3ull;
+constexpr uint64_t kJitterMultiplierInverse = 0xCE965057AFF6957Bull;
+static_assert(kJitterMultiplier * kJitterMultiplierInverse == 1, "the inverse modulo 2^64");
+uint64_t jitter_state(uint64_t seed, size_t b) { return seed * kJitterMultiplier + b + 1; }
+
 /// Uniform in [-1, 1), identical on every platform (no std distributions).
 double uniform_pm1(uint64_t& state) {
     return static_cast<double>(splitmix64(state) >> 11) * (2.0 / 9007199254740992.0) - 1.0;
@@ -232,6 +238,10 @@ size_t parse_memory_setting(const std::string& text) {
 }
 
 }  // namespace
+
+uint64_t seed_for_object(uint64_t seed, size_t index) {
+    return seed + uint64_t(index) * kJitterMultiplierInverse;  // jitter_state(this, 0) == jitter_state(seed, index)
+}
 
 std::string format_bytes(size_t n) {
     if (n == SIZE_MAX) return "more than 2^64 bytes";
@@ -798,7 +808,7 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
     struct ObjectLight { glm::vec3 dir; float ambient, diffuse; };
     std::vector<ObjectLight> lights(B);
     for (size_t b = 0; b < B; ++b) {
-        uint64_t state = r.seed * 0x100000001B3ull + b + 1;
+        uint64_t state = jitter_state(r.seed, b);
         float az = L.azimuth, el = L.elevation, amb = L.ambient, dif = L.diffuse;
         if (L.jitter > 0.f) {
             az += float(L.jitter * 90.0 * uniform_pm1(state));

@@ -1,4 +1,5 @@
 // C++ tests of the core library (ctest). Plain asserts with messages: no framework needed.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -108,6 +109,26 @@ int main() {
     r.render_orbits(many, big.data(), big.size());
     const size_t last = many.meshes.size() * 3 - 2;  // azimuth 90 of the last mesh
     EXPECT(coverage(big, last, 32) == side_on);
+
+    {
+        // Lighting jitter depends on the batch position; seed_for_object() reproduces object b
+        // rendered alone.
+        orbit::OrbitRequest lit = req;
+        lit.lighting.jitter = 1.f;
+        lit.seed = 42;
+        lit.meshes = {h, h, h};
+        std::vector<uint8_t> batch(r.output_size(lit));
+        r.render_orbits(lit, batch.data(), batch.size());
+        const size_t orbit_bytes = 3 * size_t(32) * 32 * 4;
+        EXPECT(!std::equal(batch.begin(), batch.begin() + orbit_bytes, batch.begin() + 2 * orbit_bytes));
+        orbit::OrbitRequest alone = lit;
+        alone.meshes = {h};
+        alone.seed = orbit::seed_for_object(42, 2);
+        std::vector<uint8_t> one(r.output_size(alone));
+        r.render_orbits(alone, one.data(), one.size());
+        EXPECT(std::equal(one.begin(), one.end(), batch.begin() + 2 * orbit_bytes));
+        EXPECT(orbit::seed_for_object(42, 0) == 42);
+    }
 
     // Argument errors.
     EXPECT(throws<orbit::ArgumentError>([&] {

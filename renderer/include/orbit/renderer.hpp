@@ -82,11 +82,24 @@ struct OrbitRequest {
     std::vector<float> scales;
     Lighting lighting;
     Camera camera;
-    uint64_t seed = 0;                      ///< Seeds the per-object lighting jitter.
+    /// Seeds the lighting jitter. Each object's jitter is drawn from `seed` and its position b
+    /// in `meshes`, so a mesh is lit differently at another position or in another batch; with
+    /// jitter 0 no pixel depends on the position. seed_for_object() gives the seed that lights
+    /// object b rendered alone as it is lit here.
+    uint64_t seed = 0;
     /// Skip triangles facing away from the camera (counter-clockwise = front). Only for closed,
     /// consistently wound meshes (the procedural cars): on llvmpipe it saves 1.3-1.8x.
     bool cull_backfaces = false;
 };
+
+/**
+ * \brief The seed that lights a mesh rendered alone (at position 0) exactly as object `index`
+ * of a request with `seed` is lit: its jittered views are reproduced pixel for pixel.
+ *
+ * The jitter of object b is drawn from the state seed * 0x100000001B3 + b + 1 (mod 2^64); the
+ * multiplier is odd, so seed_for_object(seed, b) = seed + b * its inverse has that state at b = 0.
+ */
+uint64_t seed_for_object(uint64_t seed, size_t index);
 
 /// The bound on the memory one render_orbits call may hold, and what set it.
 struct MemoryLimit {
