@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from orbitnet import meshes
-from orbitnet.render import Renderer
+from orbitnet.render import Renderer, unpremultiply
 from orbitnet.static_data import StaticOrbitIndex
 
 BIN = Path(sys.executable).parent
@@ -161,10 +162,12 @@ def test_render_orbits_writes_a_static_dataset_and_skips_bad_meshes(mesh_dir, tm
     # The PNGs hold what the Python renderer gives for the same views (same library, same backend).
     r = Renderer(size=32)
     want = r.render_orbits([r.load(mesh_dir / "car_a.ply")], azimuths=6, elevations=[10])[0, 0]
-    assert np.array_equal(orbit[..., 3], want[..., 3])
-    opaque = want[..., 3] == 255
-    assert np.array_equal(orbit[opaque], want[opaque])
-    assert np.abs(orbit.astype(int) - want).max() <= 1  # PNG stores straight alpha: round trip
+    # Exactly: the PNGs hold straight alpha converted as save_image does, so premultiplying them
+    # again on reading gives the render back (OpenImageIO's conversion came back a level off).
+    assert 0 < ((want[..., 3] > 0) & (want[..., 3] < 255)).sum()  # anti-aliased edges are there
+    assert np.array_equal(orbit, want)
+    with Image.open(out / "images" / "car_a" / "e10_a60.png") as png:  # the file save_image writes
+        assert np.array_equal(np.array(png), unpremultiply(want[1]))
 
 
 def test_static_index_errors(tmp_path):

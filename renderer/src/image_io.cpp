@@ -2,6 +2,8 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
+
 #include "orbit/check.hpp"
 #include "orbit/mesh.hpp"
 
@@ -64,6 +66,22 @@ void write_image(const std::string& path, const uint8_t* rgba, int width, int he
     auto out = OIIO::ImageOutput::create(path);
     ORBIT_CHECK(out, path, ": no image writer for this file name: ", OIIO::geterror());
     OIIO::ImageSpec spec(width, height, channels, OIIO::TypeDesc::UINT8);
+    std::vector<uint8_t> straight;
+    if (channels == 4) {
+        // Straight alpha converted here, exactly as orbitnet.render.unpremultiply does
+        // (rgb * 255 / alpha rounded, black where alpha is 0), so that premultiplying on reading,
+        // (rgb * alpha + 127) / 255, gives the render back; OpenImageIO's own conversion rounds
+        // differently and came back a level off at edges. The data is then written as it is.
+        straight.resize(size_t(width) * height * 4);
+        for (size_t i = 0; i < straight.size(); i += 4) {
+            const unsigned a = rgba[i + 3];
+            for (int k = 0; k < 3; ++k)
+                straight[i + k] = a == 0 ? 0 : uint8_t(std::min(255u, (rgba[i + k] * 255u + a / 2) / a));
+            straight[i + 3] = uint8_t(a);
+        }
+        spec.attribute("oiio:UnassociatedAlpha", 1);
+        rgba = straight.data();
+    }
     ORBIT_CHECK(out->open(path, spec), path, ": cannot open for writing: ", out->geterror());
     ORBIT_CHECK(out->write_image(OIIO::TypeDesc::UINT8, rgba), path, ": cannot write: ",
                 out->geterror());

@@ -135,7 +135,13 @@ std::vector<std::pair<std::string, std::string>> library_versions();
 Texture read_texture(const std::string& path);
 /// Decode an image held in memory (embedded glTF/GLB textures); `hint` is its format or name.
 Texture read_texture_memory(const uint8_t* data, size_t size, const std::string& hint);
-/// Write RGBA8 rows (top row first) to PNG/JPEG/... by extension. Throws RenderError.
+/**
+ * \brief Write 8-bit rows (top row first) to PNG/JPEG/... by extension. Throws RenderError.
+ *
+ * Four channels are premultiplied RGBA, as renders are, and are stored as straight alpha
+ * (what PNG holds), converted as orbitnet.render.unpremultiply does: premultiplying the file
+ * again on reading, (rgb * alpha + 127) / 255, gives `rgba` back exactly.
+ */
 void write_image(const std::string& path, const uint8_t* rgba, int width, int height,
                  int channels);
 
