@@ -367,8 +367,9 @@ class Renderer:
             raise ValueError(f"device must be a non-negative integer or None, got {device!r}")
         self._pid = os.getpid()
         self._id = next(_renderer_ids)
+        hardware = _flag("require_hardware", require_hardware)
         self._impl = _render.Renderer(int(size), int(supersample), int(texture_size), str(backend),
-                                      -1 if device is None else int(device), _flag("require_hardware", require_hardware))
+                                      -1 if device is None else int(device), hardware)
         self.size = int(size)
 
     # -- helpers -------------------------------------------------------------------------------

@@ -453,7 +453,8 @@ def test_integer_colors_are_levels_and_bad_values_are_refused(renderer):
         ({"colors": np.full((n, 3), -1)}, r"integer colors must be within \[0, 255\], got \[-1, -1\]"),
         ({"colors": np.full((n, 3), np.nan)}, r"colors must be finite \(no NaN or inf\)"),
         ({"colors": np.full((n, 4), np.inf)}, r"colors must be finite"),
-        ({"colors": np.full((n, 3), "red")}, r"colors must be integers in \[0, 255\] or floats in \[0, 1\], got dtype <U3"),
+        ({"colors": np.full((n, 3), "red")},
+         r"colors must be integers in \[0, 255\] or floats in \[0, 1\], got dtype <U3"),
         ({"colors": np.ones((n, 3), bool)}, r"colors must be integers .* got dtype bool"),
         ({"uvs": np.full((n, 2), np.nan)}, r"uvs must be finite"),
         ({"uvs": np.full((n, 2), 1e39)}, r"uvs must be finite \(no NaN or inf\) in float32"),
@@ -484,11 +485,13 @@ def test_composite_blends_premultiplied_colour():
     with pytest.raises(ValueError, match="images must be uint8"):
         composite(np.zeros((2, 2, 3), np.uint8), 0)
     # A NaN background gave garbage with a cast warning; levels outside [0, 255] were clipped.
-    for background, message in [(np.nan, r"background must be finite \(no NaN or inf\)"),
-                                (np.full((2, 2, 3), np.inf), r"background must be finite"),
-                                (300.0, r"background must be within \[0, 255\], got levels from 300 to 300"),
-                                (np.array([0, 128, -1]), r"background must be within \[0, 255\], got levels from -1 to 128"),
-                                ("white", r"background must be a number or an array of levels in \[0, 255\], got 'white'")]:
+    for background, message in [
+        (np.nan, r"background must be finite \(no NaN or inf\)"),
+        (np.full((2, 2, 3), np.inf), r"background must be finite"),
+        (300.0, r"background must be within \[0, 255\], got levels from 300 to 300"),
+        (np.array([0, 128, -1]), r"background must be within \[0, 255\], got levels from -1 to 128"),
+        ("white", r"background must be a number or an array of levels in \[0, 255\], got 'white'"),
+    ]:
         with pytest.raises(ValueError, match=message):
             composite(img, background)
     assert tuple(composite(img, np.array([0, 128, 255]))[1, 1]) == (0, 128, 255)  # integer levels are fine
