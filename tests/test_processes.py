@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 import torch
-from torch.utils.data import DataLoader, Dataset, get_worker_info
+from torch.utils.data import Dataset, get_worker_info
 
 import malformed
 from orbitnet import meshes
@@ -56,20 +56,32 @@ def _load_all(loader):
 
 def test_dataloader_workers_fork_after_the_parent_rendered():
     # The parent renders first (EGL): its driver threads do not survive fork(), so the workers
-    # must pick another library by themselves (OSMesa) instead of hanging.
-    parent = Renderer(size=32)
-    mesh = parent.add(meshes.procedural_car(0))
-    expected = parent.render_orbits([mesh], azimuths=[10.0 * i for i in range(8)], elevations=[20])[0, 0]
-    loader = DataLoader(OrbitDataset(8), batch_size=2, num_workers=2,
-                        multiprocessing_context=mp.get_context("fork"))
-    start = time.monotonic()
-    got, pids, workers, backends = _load_all(loader)
-    assert time.monotonic() - start < 120
-    assert got.shape == (8, 32, 32, 4)
-    assert workers == {0, 1} and os.getpid() not in pids and len(pids) == 2
-    assert parent.info()["backend"].startswith("egl") and backends == {"osmesa"}
-    # Same rasteriser, other library: equal up to one level of rounding.
-    assert np.abs(got.astype(int) - expected).max() <= 2
+    # must pick another library by themselves (OSMesa) instead of hanging. Run in a process of
+    # its own: in pytest's process earlier tests may have used OSMesa too, and then a forked
+    # worker has no library left (a clear RenderError, tested in test_render.py).
+    script = textwrap.dedent(f"""
+        import multiprocessing as mp, os, sys, time, numpy as np
+        sys.path.insert(0, {os.path.dirname(__file__)!r})
+        from torch.utils.data import DataLoader
+        from orbitnet import meshes
+        from orbitnet.render import Renderer
+        from test_processes import OrbitDataset, _load_all
+        parent = Renderer(size=32)
+        mesh = parent.add(meshes.procedural_car(0))
+        expected = parent.render_orbits([mesh], azimuths=[10.0 * i for i in range(8)], elevations=[20])[0, 0]
+        loader = DataLoader(OrbitDataset(8), batch_size=2, num_workers=2,
+                            multiprocessing_context=mp.get_context("fork"))
+        got, pids, workers, backends = _load_all(loader)
+        assert got.shape == (8, 32, 32, 4), got.shape
+        assert workers == {{0, 1}} and os.getpid() not in pids and len(pids) == 2, (workers, pids)
+        assert parent.info()["backend"].startswith("egl"), parent.info()
+        assert backends == {{"osmesa"}}, backends
+        # Same rasteriser, other library: equal up to one level of rounding.
+        print(int(np.abs(got.astype(int) - expected).max()))
+    """)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+    assert int(run.stdout.split()[-1]) <= 2
 
 
 def test_dataloader_workers_in_a_fresh_process_render_identically(tmp_path):
@@ -109,6 +121,20 @@ def _use_parent_renderer(renderer, mesh, queue):
 
 
 def test_renderers_across_fork_fail_clearly_instead_of_hanging():
+    # In a process of its own, for the reason given above: the child's fallback to OSMesa
+    # needs a parent that has not used OSMesa itself.
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {os.path.dirname(__file__)!r})
+        from test_processes import _renderers_across_fork
+        _renderers_across_fork()
+        print("ok")
+    """)
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0 and run.stdout.split()[-1:] == ["ok"], run.stderr
+
+
+def _renderers_across_fork():
     r = Renderer(size=16)
     m = r.add(meshes.cube())
     ctx = mp.get_context("fork")
