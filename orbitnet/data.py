@@ -47,12 +47,13 @@ MESH_SUFFIXES = {".obj", ".gltf", ".glb", ".ac", ".acc", ".ac3d", ".ply", ".fbx"
                  ".off", ".blend", ".x", ".lwo", ".ms3d", ".b3d", ".3mf"}
 
 
-def read_image(path: str | os.PathLike, premultiply: bool = True) -> np.ndarray:
+def read_image(path: str | os.PathLike, premultiply: bool = True, exif: bool = True) -> np.ndarray:
     """An image file as uint8 (H, W, 3), or (H, W, 4) when it has an alpha channel.
 
-    Grey is expanded to RGB, 16-bit and float images are rescaled to 8 bits, and the EXIF
-    orientation of photographs is applied (a camera's upside-down JPEG is read upright, as
-    every viewer shows it). Files hold straight alpha (as PNG requires); with ``premultiply``
+    Grey is expanded to RGB, and 16-bit and float images are rescaled to 8 bits. With ``exif``
+    (default) the EXIF orientation of photographs is applied, so a camera's upside-down JPEG is
+    read upright, as every viewer shows it; data sets whose boxes were annotated on the stored
+    pixels pass False. Files hold straight alpha (as PNG requires); with ``premultiply``
     (default) RGB is multiplied by alpha, as the renderer's images are.
 
     Raises
@@ -69,7 +70,8 @@ def read_image(path: str | os.PathLike, premultiply: bool = True) -> np.ndarray:
         raise ValueError(f"{p}: no such image file" + (" (it is a directory)" if p.is_dir() else ""))
     try:
         with Image.open(io.BytesIO(p.read_bytes())) as im:
-            im = ImageOps.exif_transpose(im)
+            if exif:
+                im = ImageOps.exif_transpose(im)
             if im.mode == "P":
                 im = im.convert("RGBA" if "transparency" in im.info else "RGB")
             elif im.mode not in ("L", "LA", "RGB", "RGBA", "I", "I;16", "F"):
@@ -95,9 +97,9 @@ def read_image(path: str | os.PathLike, premultiply: bool = True) -> np.ndarray:
     return img
 
 
-def read_rgb(path: str | os.PathLike) -> np.ndarray:
+def read_rgb(path: str | os.PathLike, exif: bool = True) -> np.ndarray:
     """An image file as uint8 (H, W, 3): :func:`read_image` with any alpha channel dropped."""
-    img = read_image(path, premultiply=False)
+    img = read_image(path, premultiply=False, exif=exif)
     return np.ascontiguousarray(img[..., :3]) if img.shape[-1] == 4 else img
 
 
@@ -112,7 +114,14 @@ def as_elevations(value, name: str = "elevations") -> tuple[float, ...]:
     """
     if isinstance(value, (str, bytes)):
         raise ValueError(f"{name} must be a number or a list of numbers (degrees), got the string {value!r}")
-    items = [value] if np.ndim(value) == 0 else list(np.asarray(value, dtype=object).reshape(-1))
+    if isinstance(value, (np.ndarray, torch.Tensor)):
+        items = np.asarray(value, dtype=np.float64).reshape(-1).tolist()
+    elif not hasattr(value, "__iter__"):  # one number
+        items = [value]
+    else:
+        items = list(value)  # lists, tuples, ranges, generators, sets
+    if any(isinstance(e, (bool, np.bool_, str, bytes)) for e in items):
+        raise ValueError(f"{name} must be numbers (degrees), got {value!r}")
     try:
         out = tuple(float(e) for e in items)
     except (TypeError, ValueError):
@@ -163,6 +172,7 @@ class BackgroundPool:
             raise ValueError(f"backgrounds: no images found in {self.source}")
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._cache_size = cache
+        self._bad: set[int] = set()  # files found unreadable
 
     def __len__(self) -> int:
         return len(self.paths)
@@ -185,17 +195,22 @@ class BackgroundPool:
         return img
 
     def _readable(self, rng: np.random.Generator) -> np.ndarray:
-        """A random photograph; an unreadable one is dropped from the pool with a warning (one
-        bad file among thousands must not stop a run hours in), and another one drawn."""
-        while self.paths:
+        """A random photograph; an unreadable one is skipped with a warning (one bad file among
+        thousands must not stop a run hours in), and another one drawn.
+
+        A bad file costs one more draw whether it is found now or was found before, so the
+        draws do not depend on what this process (one DataLoader worker of several, or a resumed
+        run) has read so far."""
+        while len(self._bad) < len(self.paths):
             i = int(rng.integers(len(self.paths)))
+            if i in self._bad:
+                continue
             try:
                 return self.image(i)
             except ValueError as e:
-                warnings.warn(f"{e}; skipped ({len(self.paths) - 1} photographs left)", RuntimeWarning,
-                              stacklevel=3)
-                del self.paths[i]
-                self._cache.clear()  # indices after i have moved
+                self._bad.add(i)
+                warnings.warn(f"{e}; skipped ({len(self.paths) - len(self._bad)} photographs left)",
+                              RuntimeWarning, stacklevel=3)
         raise ValueError(f"backgrounds: no readable image in {self.source}")
 
     def crops(self, n: int, size: int, rng: np.random.Generator) -> np.ndarray:
@@ -435,9 +450,6 @@ class LiveOrbitData(_PairStream):
         if not isinstance(size, (int, np.integer)) or size < 8:
             raise ValueError(f"size must be an integer >= 8, got {size!r}")
         self.elevations = np.asarray(as_elevations(elevations), dtype=np.float64)
-        if isinstance(cache, bool) or not isinstance(cache, (int, np.integer)) or cache < batch_size:
-            raise ValueError(f"cache must be an integer >= batch_size ({batch_size}): a batch may use that "
-                             f"many meshes at once, got {cache!r}")
         for name, v in (("background_prob", background_prob), ("lighting_jitter", lighting_jitter)):
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"{name} must be within [0, 1], got {v}")
@@ -466,6 +478,10 @@ class LiveOrbitData(_PairStream):
         self.mesh_names += [f"procedural car {i}" for i in range(int(procedural))]
         if not self.sources:
             raise ValueError("no meshes: give meshes or procedural >= 1")
+        at_once = min(int(batch_size), len(self.sources))  # distinct meshes one batch may need
+        if isinstance(cache, bool) or not isinstance(cache, (int, np.integer)) or cache < at_once:
+            raise ValueError(f"cache must be an integer >= {at_once} (the meshes one batch may use at "
+                             f"once), got {cache!r}")
         self.mesh_share = float(mesh_share)
         self.size, self.continuous = int(size), bool(continuous)
         self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None

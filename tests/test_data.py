@@ -159,7 +159,8 @@ def test_bad_meshes_are_skipped_with_a_warning(tmp_path):
     ({"elevations": "30"}, r"elevations must be a number or a list of numbers \(degrees\), got the string '30'"),
     ({"elevations": [float("nan")]}, r"elevations must be a non-empty list within \[-90, 90\]"),
     ({"elevations": ["high"]}, r"elevations must be numbers \(degrees\)"),
-    ({"cache": 2, "batch_size": 4}, r"cache must be an integer >= batch_size \(4\)"),
+    ({"cache": 2, "batch_size": 4}, r"cache must be an integer >= 4 \(the meshes one batch may use"),
+    ({"cache": 2, "batch_size": 8, "procedural": 3}, r"cache must be an integer >= 3"),
     ({"lighting_jitter": 2}, r"lighting_jitter must be within \[0, 1\]"),
     ({"shape_jitter": 1.0}, r"shape_jitter must be within \[0, 1\), got 1.0"),
     ({"shape_jitter": -0.1}, r"shape_jitter must be within \[0, 1\)"),
@@ -275,10 +276,17 @@ def test_background_pool_skips_unreadable_photos_and_reads_odd_ones(tmp_path):
     assert len(pool) == 3
     with pytest.warns(RuntimeWarning, match=r"broken\.jpg: cannot read image.*skipped \(2 photographs left\)"):
         crops = pool.crops(40, 16, np.random.default_rng(0))
-    assert len(pool) == 2 and crops.shape == (40, 16, 16, 3)
+    assert crops.shape == (40, 16, 16, 3)
     grey = np.isclose(crops, 200, atol=1).all(axis=(1, 2, 3))
     tiny = np.isclose(crops, [10, 20, 30], atol=1).all(axis=(1, 2, 3))
     assert grey.any() and tiny.any() and (grey | tiny).all()
+
+    # The draws do not depend on whether this pool had met the bad file before (a DataLoader
+    # worker, a resumed run): a fresh pool gives the same crops as this one.
+    again = pool.crops(40, 16, np.random.default_rng(7))
+    with pytest.warns(RuntimeWarning, match="broken"):
+        fresh = BackgroundPool(tmp_path).crops(40, 16, np.random.default_rng(7))
+    np.testing.assert_array_equal(again, fresh)
 
     bad = tmp_path / "bad"
     bad.mkdir()
@@ -303,6 +311,8 @@ def test_read_image_applies_the_exif_orientation(tmp_path):
     assert img.shape == (20, 30, 3)
     assert img[-2, -2, 0] > 200 and img[1, 1, 0] < 50  # red is now bottom-right, as displayed
     assert np.array_equal(read_rgb(tmp_path / "turned.jpg"), img)
+    stored_pixels = read_image(tmp_path / "turned.jpg", exif=False)  # as annotated data sets need
+    assert stored_pixels[1, 1, 0] > 200 and stored_pixels[-2, -2, 0] < 50
     with pytest.raises(ValueError, match="no such image file \\(it is a directory\\)"):
         read_image(tmp_path)
 
@@ -314,3 +324,16 @@ def test_a_single_elevation_may_be_a_number():
     assert TrainConfig(elevations=20).elevations == (20.0,)
     with pytest.raises(ValueError, match="got the string '10'"):
         TrainConfig(elevations="10")
+    from orbitnet.data import as_elevations
+
+    assert as_elevations(range(0, 30, 10)) == (0.0, 10.0, 20.0)
+    assert as_elevations(e for e in (5, 6)) == (5.0, 6.0)
+    assert as_elevations(np.float32(20)) == (20.0,) and as_elevations(torch.tensor([3.0])) == (3.0,)
+    for bad in ([True, 20], [[1, 2], [3]], None):
+        with pytest.raises(ValueError, match="elevations must be numbers"):
+            as_elevations(bad)
+
+
+def test_large_batches_need_no_larger_cache_than_there_are_meshes():
+    assert LiveOrbitData(batch_size=600).cache_size == 512  # 256 procedural cars: all fit
+    assert LiveOrbitData(batch_size=8, procedural=2, cache=2).batch_size == 8
