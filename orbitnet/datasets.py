@@ -94,7 +94,9 @@ PathLike = Union[str, os.PathLike]
 def _imread_rgb(path: PathLike) -> np.ndarray:
     from .data import read_rgb
 
-    return read_rgb(path)
+    # The boxes were annotated on the stored pixels (MATLAB's imread ignores EXIF), so the
+    # EXIF orientation is not applied here.
+    return read_rgb(path, exif=False)
 
 
 def crop_to_square(image: np.ndarray, box: Optional[Sequence[float]], size: int) -> torch.Tensor:

@@ -368,6 +368,24 @@ def test_crop_to_square_pads_with_zeros():
         crop_to_square(img, (50, 50, 60, 60), 16)
 
 
+def test_annotated_boxes_are_cut_from_the_stored_pixels(tmp_path):
+    """Data set boxes refer to the pixels as stored, so a file's EXIF orientation is not applied."""
+    from types import SimpleNamespace
+
+    from PIL import Image
+
+    from orbitnet.datasets import load_crops
+
+    stored = np.zeros((50, 100, 3), np.uint8)
+    stored[:, 60:] = 255  # the annotated car: the right 40 columns as stored
+    im = Image.fromarray(stored)
+    exif = im.getexif()
+    exif[0x0112] = 6  # viewers turn it by 90 degrees into a 50x100 portrait
+    im.save(tmp_path / "car.jpg", exif=exif, quality=95)
+    x = load_crops([SimpleNamespace(path=tmp_path / "car.jpg", box=(60, 0, 100, 50))], size=16)
+    assert x.shape == (1, 3, 16, 16) and float(x.mean()) > 0.7  # the white box, padded by rows
+
+
 # ---- plots --------------------------------------------------------------------------------------------
 
 def test_plots_write_pngs(tmp_path, renderer32):
