@@ -40,9 +40,8 @@ def grid(images: np.ndarray, background: float = 255.0, pad: int = 2) -> np.ndar
     return out
 
 
-#: The longest side of a contact sheet, in pixels (matplotlib's Agg backend draws at most
-#: 2^16 - 1; a sheet of thousands of views is not worth looking at anyway).
-MAX_SHEET_PIXELS = 32768
+#: The longest side of a contact sheet, in pixels: the most matplotlib's Agg backend draws.
+MAX_SHEET_PIXELS = 2**16 - 1
 
 
 def _layout(R: int, C: int, H: int, W: int, row_labels: bool, col_labels: bool, title: bool):

@@ -10,6 +10,7 @@ from orbitnet.sheets import MAX_SHEET_PIXELS, check_sheet_size, save_contact_she
 
 def test_a_sheet_too_large_to_draw_is_refused_up_front(tmp_path, capsys):
     check_sheet_size(6, 36, 64)  # the demo's kind of sheet
+    check_sheet_size(1, 360, 96)  # a one-degree orbit at the render command's size
     with pytest.raises(ValueError, match=rf"1 x 2000 views of 64x64 would be \d+ x \d+ pixels, more "
                                          rf"than the {MAX_SHEET_PIXELS} a side"):
         check_sheet_size(1, 2000, 64)
