@@ -274,22 +274,35 @@ def save_image(path: str | os.PathLike, image: np.ndarray, premultiplied: bool =
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[-1] not in (3, 4):
         raise ValueError(f"image must be one uint8 view (H, W, 4) or (H, W, 3), got {image.dtype} {image.shape}"
                          " (index a batch of renders, e.g. imgs[b, e, k])")
-    if image.shape[-1] == 4 and premultiplied:
+    if image.shape[-1] == 4 and _flag("premultiplied", premultiplied):
         image = unpremultiply(image)
     path = os.fspath(path)
     Image.fromarray(np.ascontiguousarray(image), "RGBA" if image.shape[-1] == 4 else "RGB").save(path)
     return path
 
 
+def _scalar(value):
+    """A 0-d numpy array or tensor as its Python value; anything else as it is."""
+    if (isinstance(value, np.ndarray) or type(value).__module__.startswith("torch")) and \
+            getattr(value, "ndim", None) == 0:
+        return value.item()
+    return value
+
+
 def _number(name: str, value) -> float:
-    """A real number argument (not a bool, a string or None), as float; ValueError naming it."""
+    """A real number argument (not a bool, a string or None; a 0-d array or tensor is one), as
+    float; ValueError naming it."""
+    value = _scalar(value)
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"{name} must be a number, got {type(value).__name__} {value!r:.80}")
     return float(value)
 
 
 def _flag(name: str, value) -> bool:
-    """A bool argument: truthiness would read cull_backfaces="no" as True."""
+    """A bool argument (True, False, or 1 and 0): truthiness would read cull_backfaces="no" as True."""
+    value = _scalar(value)
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)) and value in (0, 1):
+        return bool(value)
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name} must be True or False, got {type(value).__name__} {value!r:.80}")
     return bool(value)
@@ -395,12 +408,12 @@ class Renderer:
                     "are numbered per renderer, so here it would name a different mesh; load or add the "
                     "mesh in this renderer")
             handle = mesh.handle
-        elif isinstance(mesh, (int, np.integer)) and not isinstance(mesh, (bool, np.bool_)):
-            handle = int(mesh)
+        elif isinstance(_scalar(mesh), (int, np.integer)) and not isinstance(_scalar(mesh), (bool, np.bool_)):
+            handle = int(_scalar(mesh))
         else:
             raise ValueError(f"{what} must be a MeshRef or an integer handle, got {type(mesh).__name__} {mesh!r:.80}")
         if not 0 <= handle < 2**32:
-            raise ValueError(f"unknown mesh handle {handle} ({what}): handles are integers in [1, 2**32)")
+            raise ValueError(f"unknown mesh handle {handle} ({what}): handles are integers in [0, 2**32)")
         return handle
 
     # -- meshes --------------------------------------------------------------------------------

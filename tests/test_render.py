@@ -309,6 +309,21 @@ def test_bad_renderer_arguments(kwargs, message):
         Renderer(**kwargs)
 
 
+def test_numbers_and_flags_may_be_numpy_or_torch_scalars(renderer):
+    import torch
+
+    m = renderer.add(meshes.cube())
+    want = renderer.render_orbits([m], azimuths=4, elevations=[20], distance=3.0, fov=40.0,
+                                  cull_backfaces=True)
+    for kw in (dict(distance=np.array(3.0), fov=torch.tensor(40.0), cull_backfaces=1),
+               dict(distance=np.float32(3.0), fov=np.int64(40), cull_backfaces=np.bool_(True)),
+               dict(distance=torch.tensor(3), fov=40, cull_backfaces=torch.tensor(True))):
+        np.testing.assert_array_equal(renderer.render_orbits([m], azimuths=4, elevations=[20], **kw), want)
+    np.testing.assert_array_equal(renderer.render_orbits([torch.tensor(m.handle)], azimuths=4, elevations=[20],
+                                                         cull_backfaces=True), want)
+    renderer.unload(m)
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"azimuths": 0}, r"azimuths must be at least 1, got 0"),
     ({"azimuths": []}, r"azimuths must be a positive int or a non-empty 1-D sequence"),
@@ -333,7 +348,7 @@ def test_bad_renderer_arguments(kwargs, message):
     ({"fov": None}, r"fov must be a number, got NoneType None"),
     ({"distance": "3"}, r"distance must be a number, got str '3'"),
     ({"cull_backfaces": "no"}, r"cull_backfaces must be True or False, got str 'no'"),
-    ({"cull_backfaces": 1}, r"cull_backfaces must be True or False, got int 1"),
+    ({"cull_backfaces": 2}, r"cull_backfaces must be True or False, got int 2"),
     ({"start_azimuths": np.inf}, r"start_azimuths must be finite degrees, got inf"),
     ({"start_azimuths": [np.nan]}, r"start_azimuths must be finite degrees, got nan"),
     ({"start_azimuths": "north"}, r"start_azimuths must be a number or a sequence of numbers, got 'north'"),
@@ -382,7 +397,7 @@ def test_unknown_or_unloaded_mesh(renderer):
     (["car"], r"meshes\[0\] must be a MeshRef or an integer handle, got str 'car'"),
     ([True], r"meshes\[0\] must be a MeshRef or an integer handle, got bool True"),
     ([1.0], r"meshes\[0\] must be a MeshRef or an integer handle, got float 1.0"),
-    (-1, r"unknown mesh handle -1 \(meshes\[0\]\): handles are integers in \[1, 2\*\*32\)"),
+    (-1, r"unknown mesh handle -1 \(meshes\[0\]\): handles are integers in \[0, 2\*\*32\)"),
     ([2**40], r"unknown mesh handle 1099511627776 \(meshes\[0\]\)"),
 ])
 def test_bad_mesh_arguments(renderer, meshes_arg, message):
