@@ -497,16 +497,20 @@ def _read_checkpoint(p: Path, device) -> Any:
                               f"torch file): {type(e).__name__}: {e}") from None
 
 
-def _device(device: Union[str, torch.device]) -> torch.device:
-    """A torch device from ``"auto"``, ``"cpu"``, ``"cuda"``, ``"cuda:N"`` (checked: CUDA present,
-    the index visible) or any other name torch knows; ``ValueError`` otherwise."""
+def _device(device: Union[str, int, torch.device]) -> torch.device:
+    """A torch device from ``"auto"``, ``"cpu"``, ``"cuda"`` (the current CUDA device, as torch
+    has it), ``"cuda:N"`` or an int N (checked: CUDA present, the index visible), or any other
+    name torch knows; ``ValueError`` otherwise."""
+    if isinstance(device, (int, np.integer)) and not isinstance(device, bool):
+        device = f"cuda:{int(device)}"
     name = str(device) if isinstance(device, torch.device) else device
     if not isinstance(name, str):
-        raise ValueError(f"device must be a string or a torch.device, got {device!r}")
+        raise ValueError(f"device must be a string, an int or a torch.device, got {device!r}")
     if name in ("auto", "cpu", "cuda") or name.startswith("cuda:"):
         from .train import resolve_device
 
-        return resolve_device(name)
+        current = torch.cuda.current_device() if name in ("auto", "cuda") and torch.cuda.is_available() else 0
+        return resolve_device(name, local_rank=current)
     try:
         return torch.device(name)
     except RuntimeError:

@@ -333,7 +333,7 @@ def resolve_device(device: str = "auto", local_rank: int = 0) -> torch.device:
     if device == "cuda" or device.startswith("cuda:"):
         if not torch.cuda.is_available():
             raise ValueError(f"device {device!r} was asked for but CUDA is not available "
-                             "(torch.cuda.is_available() is False); use --device cpu")
+                             "(torch.cuda.is_available() is False); use the CPU (device 'cpu')")
         index = local_rank if device == "cuda" else device.split(":", 1)[1]
         try:
             index = int(index)
@@ -497,17 +497,24 @@ class TrainingError(RuntimeError):
     """Training stopped on an error: the message says why and where the last saved state is."""
 
 
+class DivergedError(TrainingError, FloatingPointError):
+    """The loss is no longer finite (also a ``FloatingPointError``, as it was raised before)."""
+
+
 def _worker_message(e: BaseException) -> str:
     """The one-line message of an exception, without the worker traceback that torch's
     DataLoader puts in front of errors raised in a worker process."""
     name, text = type(e).__name__, str(e)
     if "Original Traceback" in text:
-        last = [ln for ln in text.strip().splitlines() if ln.strip()][-1]  # "module.Type: message"
-        head, sep, rest = last.partition(": ")
-        if sep and head.replace(".", "").replace("_", "").isalnum():
-            name, text = head.rsplit(".", 1)[-1], rest
+        # The traceback ends with "module.Type: message", the message possibly on several lines.
+        lines = text.strip().splitlines()
+        start = max((i for i, ln in enumerate(lines) if not ln.startswith((" ", "\t")) and ": " in ln
+                     and ln.partition(": ")[0].replace(".", "").replace("_", "").isalnum()), default=None)
+        if start is not None:
+            head, _, rest = lines[start].partition(": ")
+            name, text = head.rsplit(".", 1)[-1], "\n".join([rest, *lines[start + 1:]])
         else:
-            text = last
+            text = lines[-1]
     # Errors about the input already name the file and the reason.
     return text if name in ("ValueError", "RenderError") else f"{name}: {text}"
 
@@ -1141,16 +1148,18 @@ class Trainer:
                             break
                         t0 = time.perf_counter()
                         stage = cfg.stage_at(self.step)
+                        real = None
                         try:
-                            batch = next(batches).to(self.device, non_blocking=pin)
-                            real = None
+                            batch = next(batches)
                             if stage == 2 and self.real_data is not None:
                                 if real_batches is None:
                                     real_batches = _batches(self.real_data, min(cfg.workers, 1),
                                                             pin, stream_seed + 1)
-                                real = next(real_batches).to(self.device, non_blocking=pin)
+                                real = next(real_batches)
                         except Exception as e:  # a bad file, a broken worker: keep what was trained
                             raise self._data_error(e, meter) from e
+                        batch = batch.to(self.device, non_blocking=pin)
+                        real = None if real is None else real.to(self.device, non_blocking=pin)
                         data_s = time.perf_counter() - t0
                         terms, out = self._train_step(batch, real, stage)
                         meter.add(terms, data_s)
@@ -1207,9 +1216,9 @@ class Trainer:
         if not math.isfinite(terms["total"]):
             last = self.run_dir / "last.pt"
             where = (f"the last saved state is in {os.fspath(last)} (--resume it with a lower --lr)"
-                     if self.dist.is_main and last.is_file() else "no checkpoint was written yet")
+                     if last.is_file() else "no checkpoint was written yet")
             values = ", ".join(f"{k} {v:.4g}" for k, v in terms.items())
-            raise TrainingError(f"the loss is not finite at step {self.step + 1} ({values}): the "
+            raise DivergedError(f"the loss is not finite at step {self.step + 1} ({values}): the "
                                 f"run diverged, often from a learning rate too high; {where}")
         total.backward()
         self._updating = True

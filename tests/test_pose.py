@@ -299,8 +299,9 @@ def test_estimator_edge_inputs(monkeypatch):
     assert est.difference(*straight, premultiplied=False) != pytest.approx(est.difference(*straight), abs=1.0)
     assert PoseEstimator(est.model, batch_size=np.int64(2)).batch_size == 2
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
-    with pytest.raises(ValueError, match="CUDA is not available"):
-        PoseEstimator(est.model, device="cuda")
+    for device in ("cuda", 0, torch.device("cuda")):
+        with pytest.raises(ValueError, match="CUDA is not available"):
+            PoseEstimator(est.model, device=device)
     with pytest.raises(ValueError, match="device must be 'auto', 'cpu', 'cuda', 'cuda:N' or another"):
         pose.load_model(None, device="tpu")
 

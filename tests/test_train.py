@@ -422,6 +422,20 @@ def test_a_data_error_keeps_what_was_trained_and_resumes(tmp_path):
     assert resumed.fit().step == 8
 
 
+def test_a_worker_error_keeps_its_whole_message():
+    from orbitnet.train import _worker_message
+
+    class Wrapped(Exception):
+        pass
+
+    text = ("Caught ValueError in DataLoader worker process 0.\nOriginal Traceback (most recent call last):\n"
+            "  File \"x.py\", line 1, in f\n    raise ValueError(msg)\nValueError: a.png: first line\nsecond line")
+    assert _worker_message(Wrapped(text)) == "a.png: first line\nsecond line"
+    text = text.replace("ValueError: a.png", "orbitnet._render.RenderError: a.png")
+    assert _worker_message(Wrapped(text)) == "a.png: first line\nsecond line"
+    assert _worker_message(KeyError("k")) == "KeyError: 'k'"
+
+
 def test_a_data_error_before_the_first_step_writes_no_checkpoint(tmp_path):
     def fail():
         raise OSError("disk gone")
@@ -451,7 +465,7 @@ class NaNInputs:
 ])
 def test_a_diverging_loss_says_where_the_last_good_state_is(tmp_path, checkpoint_every, where):
     t = make_trainer(tmp_path, steps=6, checkpoint_every=checkpoint_every, data=NaNInputs(3))
-    with pytest.raises(TrainingError, match=r"the loss is not finite at step 4 \(recon nan.*total nan\): the run "
+    with pytest.raises(FloatingPointError, match=r"the loss is not finite at step 4 \(recon nan.*total nan\): the run "
                                             r"diverged.*; " + where):
         t.fit()
     assert (tmp_path / "last.pt").exists() == bool(checkpoint_every)
