@@ -50,7 +50,7 @@ sys.path.insert(0, str(REPO))
 from orbitnet import meshes  # noqa: E402
 from orbitnet.render import Renderer  # noqa: E402
 
-# The TORCS cars lie in ../shared beside the repository (see DESIGN.md).
+# The TORCS cars lie in ../shared beside the repository (see ../shared/DESIGN.md).
 DEFAULT_MESH = str(Path(__file__).resolve().parents[2] / "shared" / "data" / "torcs-cars" / "car1-trb1" / "car1-trb1.acc")
 SIZE, K, BATCH, ELEVATION = 64, 36, 16, 20.0
 DISTANCE, FOV = 3.0, 40.0

@@ -210,8 +210,8 @@ class OrbitNetConfig:
             draw (16 x 2 x (8 + 1) = 288 views a step). In an hour's budget the number of
             updates is what runs out first (the paper's schedule decays the learning
             rate only every 10,000 steps), so the preset takes the narrower widths. With
-            the renderer on the same cores (288 views at the 2,500-11,000 views/s that
-            the design notes report, roughly 0.03-0.1 s) that is an estimated 0.2-0.25 s a
+            the renderer on the same cores (288 views at the 2,500-11,000 views/s first
+            estimated for llvmpipe, roughly 0.03-0.1 s) that is an estimated 0.2-0.25 s a
             step: 15,000 or more steps (a quarter of a million pairs) an hour, against
             about 9,000 for the wider network. Decoding 8 rather than 6 views costs about
             15 % more a step and gives 8 x 2 x 16 = 256 reconstructions a step over the
