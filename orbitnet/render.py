@@ -379,7 +379,8 @@ class Renderer:
         if device is not None and (isinstance(device, bool) or not isinstance(device, (int, np.integer)) or device < 0):
             raise ValueError(f"device must be a non-negative integer or None, got {device!r}")
         self._pid = os.getpid()
-        self._id = next(_renderer_ids)
+        # With the process id: a ref pickled into another process (spawn) names no renderer there.
+        self._id = (os.getpid() << 32) | next(_renderer_ids)
         hardware = _flag("require_hardware", require_hardware)
         self._impl = _render.Renderer(int(size), int(supersample), int(texture_size), str(backend),
                                       -1 if device is None else int(device), hardware)

@@ -1,6 +1,7 @@
 """The renderer through its Python API: geometry, colour, determinism, layout, errors."""
 from __future__ import annotations
 
+import os
 import threading
 
 import numpy as np
@@ -687,10 +688,19 @@ def test_a_meshref_of_another_renderer_is_refused():
                                              r"belongs to another Renderer"):
             call()
     # Nothing was unloaded or drawn in its place; each renderer still draws its own mesh.
-    assert a.render_orbits([cube], azimuths=1).shape == (1, 1, 1, 16, 16, 4)
-    assert b.render_orbits([tetra], azimuths=1).shape == (1, 1, 1, 16, 16, 4)
+    alone_a, alone_b = Renderer(size=16), Renderer(size=16)
+    want_cube = alone_a.render_orbits(alone_a.add(meshes.cube()), azimuths=1)
+    want_tetra = alone_b.render_orbits(alone_b.add(meshes.tetrahedron()), azimuths=1)
+    assert not np.array_equal(want_cube, want_tetra)
+    np.testing.assert_array_equal(a.render_orbits([cube], azimuths=1), want_cube)
+    np.testing.assert_array_equal(b.render_orbits([tetra], azimuths=1), want_tetra)
     a.unload(cube)
     b.unload(tetra)
+    # A ref carried to another process (pickled, as spawn does) names no renderer there.
+    import pickle
+
+    ref = pickle.loads(pickle.dumps(alone_a.add(meshes.cube())))
+    assert ref.renderer_id >> 32 == os.getpid()
 
 
 def test_egl_devices_are_listed_and_a_bad_index_is_refused():
