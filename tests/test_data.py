@@ -89,9 +89,11 @@ def test_stream_is_reproducible_and_independent_of_workers():
     ba, bb, bc = a.make_batch(7), b.make_batch(7), c.make_batch(7)
     assert torch.equal(ba.x1, bb.x1) and torch.equal(ba.target2, bb.target2)
     assert not torch.equal(ba.theta1, bc.theta1)
-    # A DataLoader with two (forked) workers yields exactly batches 0, 1, 2, ... in order.
+    # A DataLoader with two workers yields exactly batches 0, 1, 2, ... in order. They start by
+    # forkserver: a forked worker would depend on which GL libraries earlier tests had used in
+    # this process (tests/test_processes.py covers fork).
     loader = DataLoader(LiveOrbitData(**SMALL, seed=3), batch_size=None, num_workers=2,
-                        multiprocessing_context=mp.get_context("fork"))
+                        multiprocessing_context=mp.get_context("forkserver"))
     got = [batch for _, batch in zip(range(4), loader)]
     for g, batch in enumerate(got):
         want = a.make_batch(g)
