@@ -479,12 +479,12 @@ def _add_train_parser(sub) -> None:
 
 
 def _torch_device(name: str):
-    """The torch device of --device, checked as `orbitnet train` checks it (CUDA present, the
+    """The torch device of --device, checked as the estimator checks it (CUDA present, the
     index visible), so that a missing GPU is not reported as a damaged checkpoint."""
-    from .train import resolve_device
+    from .pose import _device
 
     try:
-        return resolve_device(name)
+        return _device(name)
     except ValueError as e:
         raise ValueError(f"--device: {e}") from None
 
@@ -530,20 +530,21 @@ def _cmd_compare(args) -> int:
 
 def _check_outputs(args) -> None:
     """Refuse unwritable --json / --plots paths before the evaluation, not after it."""
+    def writable(option: str, value: str, target: Path) -> None:
+        existing = next((q for q in [target, *target.parents] if q.exists()), Path("."))
+        if not existing.is_dir() or not os.access(existing, os.W_OK):
+            raise ValueError(f"{option} {value}: cannot write there ({existing} is not a writable folder)")
+
     if args.json:
         j = Path(args.json)
         if j.is_dir():
             raise ValueError(f"--json {args.json}: is a folder; give the file to write (e.g. {j / 'eval.json'})")
-        parent = next((q for q in [j.parent, *j.parent.parents] if q.exists()), Path("."))
-        if not parent.is_dir() or not os.access(parent, os.W_OK):
-            raise ValueError(f"--json {args.json}: cannot write there ({parent} is not a writable folder)")
+        writable("--json", args.json, j.parent)
     if args.plots:
         d = Path(args.plots)
         if d.exists() and not d.is_dir():
             raise ValueError(f"--plots {args.plots}: is a file; give a folder to write the plots into")
-        parent = next((q for q in [d, *d.parents] if q.exists()), Path("."))
-        if not parent.is_dir() or not os.access(parent, os.W_OK):
-            raise ValueError(f"--plots {args.plots}: cannot write there ({parent} is not a writable folder)")
+        writable("--plots", args.plots, d)
 
 
 def _cmd_eval(args) -> int:

@@ -111,7 +111,7 @@ def _as_uint8(name: str, a) -> np.ndarray:
     if not np.issubdtype(a.dtype, np.integer):
         raise ValueError(f"{name} must be uint8 (0-255), got dtype {a.dtype}")
     if a.size and (a.min() < 0 or a.max() > 255):
-        raise ValueError(f"{name} must lie within [0, 255], got [{a.min()}, {a.max()}]")
+        raise ValueError(f"{name} must be within [0, 255], got [{a.min()}, {a.max()}]")
     return a.astype(np.uint8)
 
 

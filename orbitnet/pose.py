@@ -339,11 +339,6 @@ def compare_orbits(X1: ArrayLike, X2: ArrayLike, K: Optional[int] = None) -> Orb
 # Images in, model inputs out
 # --------------------------------------------------------------------------------------------
 
-def _read_image(path: Union[str, os.PathLike]) -> np.ndarray:
-    """An image file as uint8 (H, W, 3) or premultiplied (H, W, 4) (:func:`orbitnet.data.read_image`)."""
-    return read_image(path, premultiply=True)
-
-
 def _channels_last(shape: Tuple[int, ...]) -> bool:
     last, first = shape[-1] in (3, 4), shape[-3] in (3, 4)
     if last and not first:
@@ -440,13 +435,13 @@ def prepare_images(images: ImageInput, size: int, background=0.0,
     fill = _background(background)
     single = False
     if isinstance(images, (str, os.PathLike)):
-        items, single = [_read_image(images)], True
+        items, single = [read_image(images)], True
     elif isinstance(images, (np.ndarray, Tensor)):
         items, single = [images], _is_single(images)
     elif isinstance(images, (list, tuple)):
         if not images:
             raise ValueError("images: the list is empty")
-        items = [_read_image(i) if isinstance(i, (str, os.PathLike)) else i for i in images]
+        items = [read_image(i) if isinstance(i, (str, os.PathLike)) else i for i in images]
     else:
         raise ValueError(f"images must be a path, an array, a tensor or a list of them, "
                          f"got {type(images).__name__}")

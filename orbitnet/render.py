@@ -130,11 +130,10 @@ def seed_for_object(seed: int, index: int) -> int:
     int
         A seed in [0, 2**64).
     """
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
-        raise ValueError(f"seed must be a non-negative integer below 2**64, got {seed!r:.80}")
+    seed = _seed(seed)
     if isinstance(index, (bool, np.bool_)) or not isinstance(index, (int, np.integer)) or not 0 <= index < 2**64:
         raise ValueError(f"index must be a non-negative integer (a position in the batch), got {index!r:.80}")
-    return int(_render.seed_for_object(int(seed), int(index)))
+    return int(_render.seed_for_object(seed, int(index)))
 
 
 def memory_limit() -> int:
@@ -298,6 +297,13 @@ def _number(name: str, value) -> float:
     return float(value)
 
 
+def _seed(value) -> int:
+    """A render seed: an integer in [0, 2**64); ValueError otherwise."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 0 <= value < 2**64:
+        raise ValueError(f"seed must be a non-negative integer below 2**64, got {value!r:.80}")
+    return int(value)
+
+
 def _flag(name: str, value) -> bool:
     """A bool argument (True, False, or 1 and 0): truthiness would read cull_backfaces="no" as True."""
     value = _scalar(value)
@@ -321,12 +327,10 @@ def _numbers(name: str, value) -> np.ndarray:
 
 def _colors_uint8(c: np.ndarray) -> np.ndarray:
     """Vertex colours as uint8: integers taken as 0-255 levels, floats as [0, 1] (add_mesh)."""
-    if c.dtype == np.uint8:
-        return c
-    if np.issubdtype(c.dtype, np.integer):  # as orbitnet.meshes.Mesh reads them
-        if c.size and (c.min() < 0 or c.max() > 255):
-            raise ValueError(f"integer colors must be within [0, 255], got [{c.min()}, {c.max()}]")
-        return c.astype(np.uint8)
+    if c.dtype == np.uint8 or np.issubdtype(c.dtype, np.integer):  # as orbitnet.meshes.Mesh reads them
+        from .meshes import _as_uint8
+
+        return _as_uint8("integer colors", c)
     if not np.issubdtype(c.dtype, np.floating):
         raise ValueError(f"colors must be integers in [0, 255] or floats in [0, 1], got dtype {c.dtype}")
     if not np.all(np.isfinite(c)):
@@ -677,8 +681,7 @@ class Renderer:
             light = {k: _number(f"lighting {k}", v) for k, v in lighting.items()}
         else:
             raise ValueError(f"lighting must be a Lighting, a mapping or None, got {type(lighting).__name__}")
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
-            raise ValueError(f"seed must be a non-negative integer below 2**64, got {seed!r:.80}")
+        seed = _seed(seed)
         distance = _number("distance", distance)
         fov = _number("fov", fov)
         cull_backfaces = _flag("cull_backfaces", cull_backfaces)
