@@ -501,50 +501,189 @@ def _load_estimator(args):
         return None
 
 
+COMPARE_CHUNK = 256  # test images read and encoded at a time: memory stays flat over large folders
+ORBIT_PLOT_THUMBNAILS = 72  # with more test views, the latent-pose plot draws points only
+
+
+def _compare_inputs(paths: list[str]) -> list[Path]:
+    """The test views of ``orbitnet compare``: files as given, folders as their image files, sorted."""
+    from .data import IMAGE_SUFFIXES
+
+    out: list[Path] = []
+    for text in paths:
+        p = Path(text)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in IMAGE_SUFFIXES)
+            if not found:
+                raise ValueError(f"{text}: the folder holds no image file "
+                                 f"({' '.join(sorted(IMAGE_SUFFIXES))})")
+            out.extend(found)
+        elif p.exists():
+            out.append(p)
+        else:
+            raise ValueError(f"{text}: no such file or folder")
+    return out
+
+
+def _azimuth(reference: float, difference: float) -> float:
+    """theta_B = theta_A + (theta_B - theta_A), in [0, 360)."""
+    return float(np.mod(reference + difference, 360.0))
+
+
 def _cmd_compare(args) -> int:
+    tests = _compare_inputs(args.b)
+    ref = args.reference_azimuth
+    if ref is not None and not np.isfinite(ref):
+        raise ValueError(f"--reference-azimuth must be a finite angle in degrees, got {ref}")
+    if args.plot:
+        _check_writable("--plot", args.plot, Path(args.plot).parent)
+    if args.csv:
+        if Path(args.csv).is_dir():
+            raise ValueError(f"--csv {args.csv}: is a folder; give the file to write")
+        _check_writable("--csv", args.csv, Path(args.csv).parent)
     est = _load_estimator(args)
     if est is None:
         return 1
-    c = est.compare(args.a, args.b)
+    if len(tests) == 1:
+        return _compare_two(args, est, tests[0])
+    return _compare_many(args, est, tests)
+
+
+def _compare_two(args, est, b: Path) -> int:
+    c = est.compare(args.a, b)
     K = c.K
-    print(f"pose difference theta_B - theta_A of B = {args.b} from A = {args.a}")
+    print(f"pose difference theta_B - theta_A of B = {b} from A = {args.a}")
     print("degrees, counter-clockwise seen from above, in (-180, 180]:")
     rows = [(f"orbit bin (paper, delta* = {int(c.delta[0])} of {K})", f"{float(c.degrees[0]):+8.2f}"),
             ("sub-bin, Fourier fit of M", f"{float(c.degrees_fourier[0]):+8.2f}"),
             ("sub-bin, parabolic peak of M", f"{float(c.degrees_parabolic[0]):+8.2f}"),
             ("undirected orbit metric (paper)", f"{float(c.undirected_degrees[0]):8.2f}")]
+    if args.reference_azimuth is not None:
+        rows.append((f"azimuth of B, A at {args.reference_azimuth:g} (Fourier)",
+                     f"{_azimuth(args.reference_azimuth, float(c.degrees_fourier[0])):8.2f}"))
     width = max(len(r[0]) for r in rows)
     for label, value in rows:
         print(f"  {label:<{width}} {value}")
     if float(c.amplitude[0]) <= 1e-6:
         print("orbitnet: warning: the orbit metric is flat (a latent pose near 0): the direction "
               "is undetermined", file=sys.stderr)
+    if args.csv:
+        print(f"table -> {_write_compare_csv(args.csv, [(b, c, 0)], args.reference_azimuth)}")
     if args.plot:
         from .plots import plot_metric_curve
 
-        out = plot_metric_curve(args.plot, c.curve[0], c,
-                                title=f"{Path(args.a).name} -> {Path(args.b).name}")
+        out = plot_metric_curve(args.plot, c.curve[0], c, title=f"{Path(args.a).name} -> {b.name}")
         print(f"metric curve -> {out}")
     return 0
 
 
+def _compare_many(args, est, tests: list[Path]) -> int:
+    """``orbitnet compare A B C ...``: every test view against A, one row each, as they are encoded."""
+    import torch
+
+    from .pose import compare_orbits
+
+    ref_orbit = est.orbits(args.a)  # (1, K, 2)
+    reference = args.reference_azimuth
+    names = [str(t) for t in tests]
+    width = min(max(len(n) for n in names), 48)
+    print(f"pose differences theta_B - theta_A of {len(tests)} views B from A = {args.a}")
+    print("degrees, counter-clockwise seen from above, in (-180, 180]; bin = the paper's estimate, "
+          "Fourier and parabolic = sub-bin")
+    header = f"  {'B':<{width}} {'bin':>8} {'Fourier':>8} {'parabolic':>9} {'undirected':>10}"
+    if reference is not None:
+        header += f" {'azimuth':>8}"
+    print(header + ("" if reference is None else f"   (A at {reference:g})"))
+    results, poses, thumbs, flat = [], [ref_orbit[:, 0]], [], 0
+    for start in range(0, len(tests), COMPARE_CHUNK):
+        chunk = tests[start:start + COMPARE_CHUNK]
+        x, _ = est.prepare(chunk)  # (n, 3, S, S)
+        X = est.orbits(x)  # (n, K, 2)
+        c = compare_orbits(ref_orbit, X, est.K)
+        poses.append(X[:, 0])
+        if len(tests) <= ORBIT_PLOT_THUMBNAILS:
+            thumbs.append(x)
+        for i, path in enumerate(chunk):
+            results.append((path, c, i))
+            undetermined = float(c.amplitude[i]) <= 1e-6
+            flat += undetermined
+            row = (f"  {_clip(names[start + i], width):<{width}} {_signed(c.degrees[i], 1):>8} "
+                   f"{_signed(c.degrees_fourier[i], 2):>8} {_signed(c.degrees_parabolic[i], 2):>9} "
+                   f"{float(c.undirected_degrees[i]):10.2f}")
+            if reference is not None:
+                row += f" {_azimuth(reference, float(c.degrees_fourier[i])):8.2f}"
+            print(row + (" ?" if undetermined else ""), flush=True)
+    if flat:
+        print(f"orbitnet: warning: {flat} of {len(tests)} views (marked ?) have a flat orbit metric "
+              f"(a latent pose near 0): their direction is undetermined", file=sys.stderr)
+    if args.csv:
+        print(f"table -> {_write_compare_csv(args.csv, results, reference)}")
+    if args.plot:
+        from .plots import plot_orbit
+
+        images = None
+        if thumbs:
+            a, _ = est.prepare(args.a)
+            images = torch.cat([a, *thumbs])  # (1 + N, 3, S, S)
+        out = plot_orbit(args.plot, torch.cat(poses).numpy(), images, K=est.K,
+                         title=f"latent pose of A = {Path(args.a).name} (view 0) and {len(tests)} views")
+        print(f"latent poses -> {out}")
+    return 0
+
+
+def _signed(value, digits: int) -> str:
+    """A signed angle with ``digits`` decimals; a hair below 0 prints as +0.00, not -0.00."""
+    return f"{round(float(value), digits) + 0.0:+.{digits}f}"
+
+
+def _clip(text: str, width: int) -> str:
+    """``text`` cut to ``width`` characters from the left (the end of a path says the most)."""
+    return text if len(text) <= width else "..." + text[len(text) - width + 3:]
+
+
+def _write_compare_csv(path: str, results, reference) -> str:
+    """One row per test view: the estimates of ``orbitnet compare`` (written whole, then renamed)."""
+    import csv
+
+    target = Path(path)
+    columns = ["image", "delta_bin", "degrees_bin", "degrees_fourier", "degrees_parabolic",
+               "undirected_degrees", "amplitude"]
+    if reference is not None:
+        columns.append("azimuth_fourier")
+    tmp = target.with_name(f".{target.name}.tmp")
+    with open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        for image, c, i in results:
+            row = [str(image), int(c.delta[i]), f"{float(c.degrees[i]):.4f}", f"{float(c.degrees_fourier[i]):.4f}",
+                   f"{float(c.degrees_parabolic[i]):.4f}", f"{float(c.undirected_degrees[i]):.4f}",
+                   f"{float(c.amplitude[i]):.6g}"]
+            if reference is not None:
+                row.append(f"{_azimuth(reference, float(c.degrees_fourier[i])):.4f}")
+            w.writerow(row)
+    os.replace(tmp, target)
+    return str(target)
+
+
+def _check_writable(option: str, value: str, target: Path) -> None:
+    """Refuse an output path whose nearest existing folder cannot be written, naming the option."""
+    existing = next((q for q in [target, *target.parents] if q.exists()), Path("."))
+    if not existing.is_dir() or not os.access(existing, os.W_OK):
+        raise ValueError(f"{option} {value}: cannot write there ({existing} is not a writable folder)")
+
+
 def _check_outputs(args) -> None:
     """Refuse unwritable --json / --plots paths before the evaluation, not after it."""
-    def writable(option: str, value: str, target: Path) -> None:
-        existing = next((q for q in [target, *target.parents] if q.exists()), Path("."))
-        if not existing.is_dir() or not os.access(existing, os.W_OK):
-            raise ValueError(f"{option} {value}: cannot write there ({existing} is not a writable folder)")
-
     if args.json:
         j = Path(args.json)
         if j.is_dir():
             raise ValueError(f"--json {args.json}: is a folder; give the file to write (e.g. {j / 'eval.json'})")
-        writable("--json", args.json, j.parent)
+        _check_writable("--json", args.json, j.parent)
     if args.plots:
         d = Path(args.plots)
         if d.exists() and not d.is_dir():
             raise ValueError(f"--plots {args.plots}: is a file; give a folder to write the plots into")
-        writable("--plots", args.plots, d)
+        _check_writable("--plots", args.plots, d)
 
 
 def _cmd_eval(args) -> int:
@@ -639,13 +778,28 @@ def _add_pose_parsers(sub) -> None:
                    help="grey level 0-255 behind transparent pixels of RGBA images (default 0: black, "
                         "as renders and the paper's padded crops are)")
 
-    p = sub.add_parser("compare", parents=[model], help="signed pose difference between two images",
-                       description="Generate the orbits of two views of a car and compare them with the "
-                                   "orbit metric: prints theta_B - theta_A in degrees (counter-clockwise "
-                                   "seen from above), as the paper's bin estimate and two sub-bin estimates.")
+    p = sub.add_parser("compare", parents=[model], help="signed pose difference between two or more images",
+                       description=textwrap.fill(
+                           "Generate the orbits of views of a car and compare them with the orbit "
+                           "metric: prints theta_B - theta_A in degrees (counter-clockwise seen from "
+                           "above), as the paper's bin estimate and two sub-bin estimates. With several "
+                           "test views (files, or folders of images), one row each, all against A.", 80),
+                       epilog="examples:\n"
+                              "  orbitnet compare a.png b.png --plot curve.png     one pair, with M(delta)\n"
+                              "  orbitnet compare front.png turntable/ --reference-azimuth 0 --csv poses.csv\n"
+                              "      every image of a folder against a view known to be at 0 degrees",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("a", metavar="A.png", help="reference view")
-    p.add_argument("b", metavar="B.png", help="test view")
-    p.add_argument("--plot", metavar="OUT.png", help="also plot the orbit metric curve M(delta)")
+    p.add_argument("b", metavar="B.png", nargs="+",
+                   help="test view(s): image files, or folders whose image files (sorted by name) are "
+                        "each compared with A")
+    p.add_argument("--reference-azimuth", dest="reference_azimuth", type=float, metavar="DEG",
+                   help="the azimuth of A, if known: also print each test view's absolute azimuth "
+                        "(A's plus the Fourier estimate, in [0, 360))")
+    p.add_argument("--csv", metavar="OUT.csv", help="also write the estimates, one row per test view")
+    p.add_argument("--plot", metavar="OUT.png",
+                   help="also plot the orbit metric curve M(delta) (one test view) or the latent poses "
+                        "of A and all test views around the orbit circle (several)")
     p.set_defaults(func=_cmd_compare)
 
     p = sub.add_parser("eval", parents=[model], help="evaluate relative and absolute pose on rendered meshes "

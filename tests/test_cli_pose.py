@@ -6,6 +6,7 @@ import re
 import struct
 
 import numpy as np
+import pytest
 import torch
 
 from orbitnet import pose
@@ -64,9 +65,73 @@ def test_cli_compare_with_checkpoint(tmp_path, capsys):
     # A plot path that cannot be written: an error naming it, not a traceback.
     (tmp_path / "plain").write_text("x")
     assert main(["compare", a, b, "--checkpoint", str(tmp_path / "m.pt"), "--device", "cpu",
-                 "--plot", str(tmp_path / "plain" / "curve.png")]) == 1
+                 "--plot", str(tmp_path / "plain" / "curve.png")]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("orbitnet: error: ") and "plain" in err and "Traceback" not in err
+    assert err.startswith("orbitnet: error: --plot ") and "plain" in err and "Traceback" not in err
+
+
+def _read_csv(path):
+    import csv
+
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_cli_compare_many_views_gives_each_pair_s_estimate(tmp_path, monkeypatch, capsys):
+    model = tiny_model()
+    ckpt = str(tmp_path / "m.pt")
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    a = _png(tmp_path / "a.png", 0)
+    folder = tmp_path / "views"
+    folder.mkdir()
+    thetas = [40, 10, 200, 330]
+    for t in thetas:
+        _png(folder / f"v{t:03d}.png", t)
+    (folder / "notes.txt").write_text("not an image")  # skipped: not an image suffix
+    extra = _png(tmp_path / "extra.png", 90)
+
+    # Each test view alone, the two-image form, is the reference for the rows of the many form.
+    single = {}
+    for b in [a, extra, *sorted(str(p) for p in folder.glob("*.png"))]:
+        assert main(["compare", a, b, "--checkpoint", ckpt, "--reference-azimuth", "350",
+                     "--csv", str(tmp_path / "one.csv")]) == 0
+        single[b] = _read_csv(tmp_path / "one.csv")[0]
+    capsys.readouterr()
+
+    monkeypatch.setattr("orbitnet.cli.COMPARE_CHUNK", 2)  # three chunks: rows must not depend on it
+    assert main(["compare", a, a, extra, str(folder), "--checkpoint", ckpt, "--reference-azimuth", "350",
+                 "--csv", str(tmp_path / "many.csv"), "--plot", str(tmp_path / "poses")]) == 0
+    out = capsys.readouterr().out
+    rows = _read_csv(tmp_path / "many.csv")
+    expected_order = [a, extra, *sorted(str(p) for p in folder.glob("*.png"))]
+    assert [r["image"] for r in rows] == [a] + expected_order[1:] and len(rows) == 2 + len(thetas)
+    for r in rows:
+        one = single[r["image"]]
+        for key in ("delta_bin", "degrees_bin", "degrees_fourier", "degrees_parabolic", "azimuth_fourier"):
+            assert float(r[key]) == pytest.approx(float(one[key]), abs=1e-3), (r["image"], key)
+        assert float(r["azimuth_fourier"]) == pytest.approx((350 + float(r["degrees_fourier"])) % 360, abs=1e-3)
+        assert 0 <= float(r["azimuth_fourier"]) < 360
+    assert float(rows[0]["degrees_fourier"]) == pytest.approx(0.0, abs=1e-3)  # A against itself
+    assert "of 6 views B from A" in out and "(A at 350)" in out and "notes.txt" not in out
+    table = [line for line in out.splitlines() if re.search(r"\.png +[+-]\d", line)]
+    assert len(table) == 6 and all(line.startswith("  ...") for line in table)  # long paths cut at the left
+    assert f"latent poses -> {tmp_path / 'poses.png'}" in out and png_size(tmp_path / "poses.png")[0] > 100
+
+
+def test_cli_compare_refuses_bad_test_views_and_outputs(tmp_path, capsys):
+    model = tiny_model()
+    ckpt = str(tmp_path / "m.pt")
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    a = _png(tmp_path / "a.png", 0)
+    (tmp_path / "empty").mkdir()
+    cases = [([a, str(tmp_path / "missing.png")], "missing.png: no such file or folder"),
+             ([a, str(tmp_path / "empty")], "empty: the folder holds no image file"),
+             ([a, a, "--reference-azimuth", "nan"], "--reference-azimuth must be a finite angle"),
+             ([a, a, "--csv", str(tmp_path)], "is a folder; give the file to write")]
+    for argv, message in cases:
+        assert main(["compare", *argv, "--checkpoint", ckpt]) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("orbitnet: error: ") and message in err, err
 
 
 # ---- orbitnet eval ------------------------------------------------------------------------------------
