@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import re
 import sys
 import textwrap
 import time
@@ -513,7 +514,8 @@ def _compare_inputs(paths: list[str]) -> list[Path]:
     for text in paths:
         p = Path(text)
         if p.is_dir():
-            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in IMAGE_SUFFIXES)
+            found = sorted((q for q in p.iterdir() if q.is_file() and q.suffix.lower() in IMAGE_SUFFIXES),
+                           key=_natural_key)
             if not found:
                 raise ValueError(f"{text}: the folder holds no image file "
                                  f"({' '.join(sorted(IMAGE_SUFFIXES))})")
@@ -523,6 +525,11 @@ def _compare_inputs(paths: list[str]) -> list[Path]:
         else:
             raise ValueError(f"{text}: no such file or folder")
     return out
+
+
+def _natural_key(path: Path) -> list:
+    """Sort key that puts numbers in names in numeric order: a5.png before a30.png before a120.png."""
+    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", path.name) if t]
 
 
 def _azimuth(reference: float, difference: float) -> float:
@@ -791,8 +798,8 @@ def _add_pose_parsers(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("a", metavar="A.png", help="reference view")
     p.add_argument("b", metavar="B.png", nargs="+",
-                   help="test view(s): image files, or folders whose image files (sorted by name) are "
-                        "each compared with A")
+                   help="test view(s): image files, or folders whose image files (sorted by name, "
+                        "numbers in numeric order) are each compared with A")
     p.add_argument("--reference-azimuth", dest="reference_azimuth", type=float, metavar="DEG",
                    help="the azimuth of A, if known: also print each test view's absolute azimuth "
                         "(A's plus the Fourier estimate, in [0, 360))")
