@@ -528,8 +528,8 @@ def _compare_inputs(paths: list[str]) -> list[Path]:
 
 
 def _natural_key(path: Path) -> list:
-    """Sort key that puts numbers in names in numeric order: a5.png before a30.png before a120.png."""
-    return [(0, int(t), "") if t.isdigit() else (1, 0, t) for t in re.split(r"(\d+)", path.name) if t]
+    """Sort key, case-insensitive, with numbers in numeric order: a5.png, a30.png, A30b.png, a120.png."""
+    return [(0, int(t), "") if t.isdigit() else (1, 0, t.lower()) for t in re.split(r"(\d+)", path.name) if t]
 
 
 def _azimuth(reference: float, difference: float) -> float:

@@ -270,3 +270,12 @@ def test_cli_compare_plot_without_a_suffix_reports_the_file_it_wrote(tmp_path, c
     assert main(["compare", a, b, "--checkpoint", str(tmp_path / "m.pt"), "--plot", str(tmp_path / "curve")]) == 0
     assert f"metric curve -> {tmp_path / 'curve.png'}" in capsys.readouterr().out
     assert png_size(tmp_path / "curve.png")[0] > 100
+
+
+def test_cli_compare_reads_a_folder_in_natural_order(tmp_path):
+    from orbitnet.cli import _compare_inputs
+
+    for name in ["e20_a120.png", "e20_a5.png", "e20_a30.png", "E20_a30b.jpg", "readme.txt"]:
+        (tmp_path / name).write_bytes(b"")
+    names = [p.name for p in _compare_inputs([str(tmp_path)])]
+    assert names == ["e20_a5.png", "e20_a30.png", "E20_a30b.jpg", "e20_a120.png"]
