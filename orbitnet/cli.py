@@ -10,6 +10,7 @@ import textwrap
 import time
 import warnings
 from pathlib import Path
+from typing import Callable, NamedTuple, Optional
 
 import numpy as np
 
@@ -534,7 +535,9 @@ def _natural_key(path: Path) -> list:
 
 def _azimuth(reference: float, difference: float) -> float:
     """theta_B = theta_A + (theta_B - theta_A), in [0, 360)."""
-    return float(np.mod(reference + difference, 360.0))
+    from .pose import wrap_azimuth
+
+    return wrap_azimuth(reference + difference)
 
 
 def _cmd_compare(args) -> int:
@@ -542,18 +545,45 @@ def _cmd_compare(args) -> int:
     ref = args.reference_azimuth
     if ref is not None and not np.isfinite(ref):
         raise ValueError(f"--reference-azimuth must be a finite angle in degrees, got {ref}")
-    if args.plot:
-        _check_writable("--plot", args.plot, Path(args.plot).parent)
-    if args.csv:
-        if Path(args.csv).is_dir():
-            raise ValueError(f"--csv {args.csv}: is a folder; give the file to write")
-        _check_writable("--csv", args.csv, Path(args.csv).parent)
+    _check_table_outputs(args)
     est = _load_estimator(args)
     if est is None:
         return 1
     if len(tests) == 1:
         return _compare_two(args, est, tests[0])
     return _compare_many(args, est, tests)
+
+
+def _check_table_outputs(args) -> None:
+    """Refuse unwritable --plot / --csv paths of ``compare`` and ``pose`` before the model loads."""
+    if args.plot:
+        _check_writable("--plot", args.plot, Path(args.plot).parent)
+    if args.csv:
+        if Path(args.csv).is_dir():
+            raise ValueError(f"--csv {args.csv}: is a folder; give the file to write")
+        _check_writable("--csv", args.csv, Path(args.csv).parent)
+
+
+def _cmd_pose(args) -> int:
+    from .pose import wrap_azimuth
+
+    images = _compare_inputs(args.images)
+    if not (np.isfinite(args.elevation) and -90.0 <= args.elevation <= 90.0):
+        raise ValueError(f"--elevation must be within [-90, 90] degrees, got {args.elevation}")
+    _check_table_outputs(args)
+    est = _load_estimator(args)
+    if est is None:
+        return 1
+    view, orbit = est.reference(args.elevation)
+    columns = [_Column("azimuth", "azimuth_fourier", lambda c, i: wrap_azimuth(float(c.degrees_fourier[i])), 2),
+               _Column("bin", "azimuth_bin", lambda c, i: wrap_azimuth(float(c.degrees[i])), 1),
+               _Column("parabolic", "azimuth_parabolic", lambda c, i: wrap_azimuth(float(c.degrees_parabolic[i])), 2)]
+    title = [f"azimuth of {len(images)} image{'s' if len(images) > 1 else ''}, gauged against the built-in "
+             f"reference car at azimuth 0, elevation {args.elevation:g} (paper section 3.5)",
+             "degrees in [0, 360): 0 = the camera faces the car's front, 90 = it sees the car's right side; "
+             "azimuth = the sub-bin (Fourier) estimate, bin = the paper's"]
+    return _view_table(args, est, images, view, orbit, "image", columns, title,
+                       f"latent pose of the reference car (view 0, azimuth 0) and {len(images)} images")
 
 
 def _compare_two(args, est, b: Path) -> int:
@@ -575,7 +605,7 @@ def _compare_two(args, est, b: Path) -> int:
         print("orbitnet: warning: the orbit metric is flat (a latent pose near 0): the direction "
               "is undetermined", file=sys.stderr)
     if args.csv:
-        print(f"table -> {_write_compare_csv(args.csv, [(b, c, 0)], args.reference_azimuth)}")
+        print(f"table -> {_write_table_csv(args.csv, [(b, c, 0)], _difference_columns(args.reference_azimuth))}")
     if args.plot:
         from .plots import plot_metric_curve
 
@@ -584,24 +614,59 @@ def _compare_two(args, est, b: Path) -> int:
     return 0
 
 
+class _Column(NamedTuple):
+    """One column of the per-view tables of ``orbitnet compare`` and ``orbitnet pose``."""
+
+    header: str  # as printed
+    csv: str  # CSV column name
+    value: Callable  # (OrbitComparison, i) -> degrees
+    digits: int
+    signed: bool = False
+
+    def text(self, c, i: int) -> str:
+        v = float(self.value(c, i))
+        return _signed(v, self.digits) if self.signed else f"{round(v, self.digits) + 0.0:.{self.digits}f}"
+
+
+def _difference_columns(reference: Optional[float]) -> list:
+    columns = [_Column("bin", "degrees_bin", lambda c, i: c.degrees[i], 1, True),
+               _Column("Fourier", "degrees_fourier", lambda c, i: c.degrees_fourier[i], 2, True),
+               _Column("parabolic", "degrees_parabolic", lambda c, i: c.degrees_parabolic[i], 2, True),
+               _Column("undirected", "undirected_degrees", lambda c, i: c.undirected_degrees[i], 2)]
+    if reference is not None:
+        columns.append(_Column("azimuth", "azimuth_fourier",
+                               lambda c, i: _azimuth(reference, float(c.degrees_fourier[i])), 2))
+    return columns
+
+
 def _compare_many(args, est, tests: list[Path]) -> int:
-    """``orbitnet compare A B C ...``: every test view against A, one row each, as they are encoded."""
+    """``orbitnet compare A B C ...``: every test view against A."""
+    reference = args.reference_azimuth
+    title = [f"pose differences theta_B - theta_A of {len(tests)} views B from A = {args.a}",
+             "degrees, counter-clockwise seen from above, in (-180, 180]; bin = the paper's estimate, "
+             "Fourier and parabolic = sub-bin" + ("" if reference is None else f"; azimuth with A at {reference:g}")]
+    view, _ = est.prepare(args.a)  # (1, 3, S, S)
+    return _view_table(args, est, tests, view, est.orbits(view), "B", _difference_columns(reference), title,
+                       f"latent pose of A = {Path(args.a).name} (view 0) and {len(tests)} views")
+
+
+def _view_table(args, est, tests: list[Path], ref_view, ref_orbit, label: str, columns: list,
+                title: list, plot_title: str) -> int:
+    """Every test view against one reference orbit, a row each, printed as the views are encoded.
+
+    The views are read and encoded COMPARE_CHUNK at a time, so memory stays flat over large
+    folders; ``--csv`` and ``--plot`` of ``args`` are written at the end.
+    """
     import torch
 
     from .pose import compare_orbits
 
-    ref_orbit = est.orbits(args.a)  # (1, K, 2)
-    reference = args.reference_azimuth
     names = [str(t) for t in tests]
-    width = min(max(len(n) for n in names), 48)
-    print(f"pose differences theta_B - theta_A of {len(tests)} views B from A = {args.a}")
-    print("degrees, counter-clockwise seen from above, in (-180, 180]; bin = the paper's estimate, "
-          "Fourier and parabolic = sub-bin")
-    header = f"  {'B':<{width}} {'bin':>8} {'Fourier':>8} {'parabolic':>9} {'undirected':>10}"
-    if reference is not None:
-        header += f" {'azimuth':>8}"
-    print(header + ("" if reference is None else f"   (A at {reference:g})"))
-    results, poses, thumbs, flat = [], [ref_orbit[:, 0]], [], 0
+    width = max(len(label), min(max(len(n) for n in names), 48))
+    for line in title:
+        print(line)
+    print(f"  {label:<{width}}" + "".join(f" {col.header:>{max(8, len(col.header))}}" for col in columns))
+    results, poses, thumbs, flat = [], [ref_orbit[:, 0]], [ref_view], 0
     for start in range(0, len(tests), COMPARE_CHUNK):
         chunk = tests[start:start + COMPARE_CHUNK]
         x, _ = est.prepare(chunk)  # (n, 3, S, S)
@@ -614,27 +679,18 @@ def _compare_many(args, est, tests: list[Path]) -> int:
             results.append((path, c, i))
             undetermined = float(c.amplitude[i]) <= 1e-6
             flat += undetermined
-            row = (f"  {_clip(names[start + i], width):<{width}} {_signed(c.degrees[i], 1):>8} "
-                   f"{_signed(c.degrees_fourier[i], 2):>8} {_signed(c.degrees_parabolic[i], 2):>9} "
-                   f"{float(c.undirected_degrees[i]):10.2f}")
-            if reference is not None:
-                row += f" {_azimuth(reference, float(c.degrees_fourier[i])):8.2f}"
-            print(row + (" ?" if undetermined else ""), flush=True)
+            row = "".join(f" {col.text(c, i):>{max(8, len(col.header))}}" for col in columns)
+            print(f"  {_clip(names[start + i], width):<{width}}{row}" + (" ?" if undetermined else ""), flush=True)
     if flat:
         print(f"orbitnet: warning: {flat} of {len(tests)} views (marked ?) have a flat orbit metric "
               f"(a latent pose near 0): their direction is undetermined", file=sys.stderr)
     if args.csv:
-        print(f"table -> {_write_compare_csv(args.csv, results, reference)}")
+        print(f"table -> {_write_table_csv(args.csv, results, columns)}")
     if args.plot:
         from .plots import plot_orbit
 
-        images = None
-        if thumbs:
-            a, _ = est.prepare(args.a)
-            images = torch.cat([a, *thumbs])  # (1 + N, 3, S, S)
-        out = plot_orbit(args.plot, torch.cat(poses).numpy(), images, K=est.K,
-                         title=f"latent pose of A = {Path(args.a).name} (view 0) and {len(tests)} views")
-        print(f"latent poses -> {out}")
+        images = torch.cat(thumbs) if len(tests) <= ORBIT_PLOT_THUMBNAILS else None  # (1 + N, 3, S, S)
+        print(f"latent poses -> {plot_orbit(args.plot, torch.cat(poses).numpy(), images, K=est.K, title=plot_title)}")
     return 0
 
 
@@ -648,26 +704,18 @@ def _clip(text: str, width: int) -> str:
     return text if len(text) <= width else "..." + text[len(text) - width + 3:]
 
 
-def _write_compare_csv(path: str, results, reference) -> str:
-    """One row per test view: the estimates of ``orbitnet compare`` (written whole, then renamed)."""
+def _write_table_csv(path: str, results, columns: list) -> str:
+    """One row per test view: image, the columns, the metric's amplitude (written whole, then renamed)."""
     import csv
 
     target = Path(path)
-    columns = ["image", "delta_bin", "degrees_bin", "degrees_fourier", "degrees_parabolic",
-               "undirected_degrees", "amplitude"]
-    if reference is not None:
-        columns.append("azimuth_fourier")
     tmp = target.with_name(f".{target.name}.tmp")
     with open(tmp, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(columns)
+        w.writerow(["image", *(col.csv for col in columns), "amplitude"])
         for image, c, i in results:
-            row = [str(image), int(c.delta[i]), f"{float(c.degrees[i]):.4f}", f"{float(c.degrees_fourier[i]):.4f}",
-                   f"{float(c.degrees_parabolic[i]):.4f}", f"{float(c.undirected_degrees[i]):.4f}",
-                   f"{float(c.amplitude[i]):.6g}"]
-            if reference is not None:
-                row.append(f"{_azimuth(reference, float(c.degrees_fourier[i])):.4f}")
-            w.writerow(row)
+            w.writerow([str(image), *(f"{round(float(col.value(c, i)), 4) + 0.0:.4f}" for col in columns),
+                        f"{float(c.amplitude[i]):.6g}"])
     os.replace(tmp, target)
     return str(target)
 
@@ -808,6 +856,28 @@ def _add_pose_parsers(sub) -> None:
                    help="also plot the orbit metric curve M(delta) (one test view) or the latent poses "
                         "of A and all test views around the orbit circle (several)")
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("pose", parents=[model], help="absolute azimuth of car images (no reference image needed)",
+                       description=textwrap.fill(
+                           "Estimate the azimuth of the car in each image by comparing its orbit with "
+                           "the orbit of a rendered view of the built-in reference car at azimuth 0, "
+                           "the synthetic reference of the paper's section 3.5 (and of `orbitnet eval`). "
+                           "Images are scaled to the model's size and padded square; crop them to the "
+                           "car first.", 80),
+                       epilog="examples:\n"
+                              "  orbitnet pose photo.jpg\n"
+                              "  orbitnet pose crops/ --elevation 20 --csv azimuths.csv --plot poses.png",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("images", metavar="IMAGE", nargs="+",
+                   help="image files, or folders whose image files (sorted by name, numbers in numeric "
+                        "order) are each estimated")
+    p.add_argument("--elevation", type=float, default=10.0, metavar="DEG",
+                   help="camera elevation of the reference view, degrees; best near the images' own "
+                        "(default: 10)")
+    p.add_argument("--csv", metavar="OUT.csv", help="also write the estimates, one row per image")
+    p.add_argument("--plot", metavar="OUT.png",
+                   help="also plot the latent poses of the reference and all images around the orbit circle")
+    p.set_defaults(func=_cmd_pose)
 
     p = sub.add_parser("eval", parents=[model], help="evaluate relative and absolute pose on rendered meshes "
                                                      "or on EPFL / PASCAL3D+ photographs",

@@ -531,9 +531,9 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
 # The protocol on photographs with known azimuths (EPFL Multi-View Car, PASCAL3D+)
 # --------------------------------------------------------------------------------------------
 
-def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_azimuth: float,
-                      elevations: np.ndarray, up: str, forward: str, lighting=None):
-    """Orbits (E, K, 2) of the synthetic reference rendered on black at each elevation."""
+def _reference_views(renderer, reference, reference_azimuth: float, elevations: np.ndarray,
+                     up: str = "auto", forward: str = "auto", lighting=None):
+    """The synthetic reference (default: the built-in reference car) on black, (E, 3, S, S) in [0, 1]."""
     from . import meshes as builtin
     from .data import composite_batch
 
@@ -545,7 +545,14 @@ def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_a
                                        start_azimuths=[float(reference_azimuth)], lighting=lighting)
     finally:
         renderer.unload(ref)
-    return estimator.orbits(composite_batch(views[0, :, 0], 0.0)), getattr(ref_mesh, "name", str(ref_mesh))
+    return composite_batch(views[0, :, 0], 0.0), getattr(ref_mesh, "name", str(ref_mesh))
+
+
+def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_azimuth: float,
+                      elevations: np.ndarray, up: str, forward: str, lighting=None):
+    """Orbits (E, K, 2) of the synthetic reference rendered on black at each elevation."""
+    views, name = _reference_views(renderer, reference, reference_azimuth, elevations, up, forward, lighting)
+    return estimator.orbits(views), name
 
 
 def evaluate_dataset(estimator: PoseEstimator, dataset, renderer=None, *, reference=None,

@@ -106,6 +106,22 @@ def wrap_degrees(angle):
     return out + 360.0 if out <= -180.0 else out + 0.0
 
 
+def wrap_azimuth(angle):
+    """Wrap angles into ``[0, 360)`` degrees (ndarray or float; a hair below 0 gives 0, not 360).
+
+    Parameters
+    ----------
+    angle : float or ndarray
+
+    Returns
+    -------
+    float64 ndarray, or float for a float
+    """
+    out = np.mod(np.asarray(angle, dtype=np.float64), 360.0)
+    out = np.where(out >= 360.0, 0.0, out) + 0.0  # np.mod(-1e-15, 360) rounds to 360
+    return float(out) if out.ndim == 0 else out
+
+
 # --------------------------------------------------------------------------------------------
 # The orbit metric
 # --------------------------------------------------------------------------------------------
@@ -733,10 +749,68 @@ class PoseEstimator:
             ref_theta = float(ref_theta)
         except (TypeError, ValueError):
             raise ValueError("reference must be a pair (ref_image, ref_theta in degrees)") from None
+        if not math.isfinite(ref_theta):
+            raise ValueError(f"reference: ref_theta must be a finite angle in degrees, got {ref_theta}")
         d = self.compare(ref_image, image, premultiplied).estimate(method).numpy().astype(np.float64)
-        theta = np.mod(ref_theta + d, 360.0)
-        theta = np.where(theta >= 360.0, theta - 360.0, theta)
+        theta = wrap_azimuth(ref_theta + d)
         return float(theta[0]) if self._single(ref_image, image) else theta
+
+    def reference(self, elevation: float = 10.0) -> Tuple[Tensor, Tensor]:
+        """The built-in reference car at azimuth 0: its view and its orbit.
+
+        The reference is :func:`orbitnet.meshes.procedural_car` of
+        :data:`orbitnet.evaluate.REFERENCE_CAR_SEED` on black, the synthetic reference that
+        ``orbitnet eval`` gauges absolute pose against. Rendered once per elevation (in this
+        process: a GL context is created for it) and kept.
+
+        Parameters
+        ----------
+        elevation : float
+            Camera elevation of the reference view in degrees, within [-90, 90]; best near the
+            elevation of the images it gauges (the network's training range is -10..50).
+
+        Returns
+        -------
+        view : Tensor, float32, (1, 3, S, S) in [0, 1]
+        orbit : Tensor, float32, (1, K, 2)
+        """
+        elevation = float(elevation)
+        if not (math.isfinite(elevation) and -90.0 <= elevation <= 90.0):
+            raise ValueError(f"elevation must be within [-90, 90] degrees, got {elevation}")
+        cache = self.__dict__.setdefault("_references", {})
+        if elevation not in cache:
+            from .evaluate import _reference_views
+            from .render import Renderer
+
+            renderer = Renderer(size=self.image_size)  # freed on return, its GL context with it
+            view, _ = _reference_views(renderer, None, 0.0, np.array([elevation]))  # (1, 3, S, S)
+            cache[elevation] = (view, self.orbits(view))
+        return cache[elevation]
+
+    def azimuth(self, images: ImageInput, elevation: float = 10.0, method: str = "fourier",
+                premultiplied: bool = True):
+        """Absolute azimuth of car images, gauged against the built-in reference car.
+
+        The paper's absolute pose (section 3.5) with a synthetic reference of known pose: the
+        directed comparison of :meth:`reference` (the reference car at azimuth 0) with
+        each image's orbit. Azimuth 0: the camera faces the car's front; 90: it sees the car's
+        right side (the object turned counter-clockwise seen from above).
+
+        Parameters
+        ----------
+        images : images (see :func:`prepare_images`)
+        elevation : float
+            Elevation of the reference view in degrees (default 10).
+        method, premultiplied : as in :meth:`difference`
+
+        Returns
+        -------
+        float for a single image, else ndarray (N,), degrees in ``[0, 360)``
+        """
+        x, single = self.prepare(images, premultiplied)
+        d = compare_orbits(self.reference(elevation)[1], self.orbits(x), self.K).estimate(method)
+        theta = wrap_azimuth(d.numpy().astype(np.float64))
+        return float(theta[0]) if single else theta
 
     def metric_curve(self, a: ImageInput, b: ImageInput, premultiplied: bool = True) -> np.ndarray:
         """The orbit metric ``M(delta)``, ``delta = 0..K-1``: ``(K,)`` for two images, else ``(N, K)``."""

@@ -107,12 +107,12 @@ def test_cli_compare_many_views_gives_each_pair_s_estimate(tmp_path, monkeypatch
     assert [r["image"] for r in rows] == [a] + expected_order[1:] and len(rows) == 2 + len(thetas)
     for r in rows:
         one = single[r["image"]]
-        for key in ("delta_bin", "degrees_bin", "degrees_fourier", "degrees_parabolic", "azimuth_fourier"):
+        for key in ("degrees_bin", "degrees_fourier", "degrees_parabolic", "undirected_degrees", "azimuth_fourier"):
             assert float(r[key]) == pytest.approx(float(one[key]), abs=1e-3), (r["image"], key)
         assert float(r["azimuth_fourier"]) == pytest.approx((350 + float(r["degrees_fourier"])) % 360, abs=1e-3)
         assert 0 <= float(r["azimuth_fourier"]) < 360
     assert float(rows[0]["degrees_fourier"]) == pytest.approx(0.0, abs=1e-3)  # A against itself
-    assert "of 6 views B from A" in out and "(A at 350)" in out and "notes.txt" not in out
+    assert "of 6 views B from A" in out and "azimuth with A at 350" in out and "notes.txt" not in out
     table = [line for line in out.splitlines() if re.search(r"\.png +[+-]\d", line)]
     assert len(table) == 6 and all(line.startswith("  ...") for line in table)  # long paths cut at the left
     assert f"latent poses -> {tmp_path / 'poses.png'}" in out and png_size(tmp_path / "poses.png")[0] > 100
@@ -279,3 +279,28 @@ def test_cli_compare_reads_a_folder_in_natural_order(tmp_path):
         (tmp_path / name).write_bytes(b"")
     names = [p.name for p in _compare_inputs([str(tmp_path)])]
     assert names == ["e20_a5.png", "e20_a30.png", "E20_a30b.jpg", "e20_a120.png"]
+
+
+def test_cli_pose_prints_the_azimuth_of_each_image(tmp_path, capsys):
+    model = tiny_model()
+    ckpt = str(tmp_path / "m.pt")
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    folder = tmp_path / "crops"
+    folder.mkdir()
+    files = [_png(folder / f"c{t}.png", t) for t in (15, 100, 250)]
+    assert main(["pose", str(folder), "--checkpoint", ckpt, "--elevation", "20",
+                 "--csv", str(tmp_path / "az.csv"), "--plot", str(tmp_path / "az.png")]) == 0
+    out = capsys.readouterr().out
+    assert "azimuth of 3 images" in out and "reference car at azimuth 0, elevation 20" in out
+    rows = _read_csv(tmp_path / "az.csv")
+    assert [r["image"] for r in rows] == files
+    want = pose.PoseEstimator(model).azimuth(files, elevation=20)  # the API's estimate, same model
+    got = np.array([float(r["azimuth_fourier"]) for r in rows])
+    np.testing.assert_allclose(got, want, atol=1e-3)
+    assert all(0 <= float(r[k]) < 360 for r in rows for k in ("azimuth_fourier", "azimuth_bin", "azimuth_parabolic"))
+    assert png_size(tmp_path / "az.png")[0] > 100
+
+    assert main(["pose", files[0], "--checkpoint", ckpt, "--elevation", "100"]) == 2
+    assert "--elevation must be within [-90, 90] degrees, got 100" in capsys.readouterr().err
+    assert main(["pose", str(tmp_path / "none.png"), "--checkpoint", ckpt]) == 2
+    assert "none.png: no such file or folder" in capsys.readouterr().err

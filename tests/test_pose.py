@@ -385,3 +385,52 @@ def test_bad_checkpoints(tmp_path):
     torch.save({"model": model.state_dict(), "model_config": other.to_dict()}, tmp_path / "mismatch.pt")
     with pytest.raises(CheckpointError, match="the weights do not fit the saved configuration"):
         PoseEstimator.from_checkpoint(tmp_path / "mismatch.pt")
+
+
+# ---- absolute azimuth against the built-in reference car ------------------------------------------
+
+def test_wrap_azimuth_stays_in_0_360():
+    assert pose.wrap_azimuth(-1e-15) == 0.0 and pose.wrap_azimuth(360.0) == 0.0  # np.mod gives 360.0
+    assert pose.wrap_azimuth(-90.0) == 270.0 and pose.wrap_azimuth(725.5) == 5.5
+    a = pose.wrap_azimuth(np.array([-1e-15, 359.999, -360.0, 180.0]))
+    np.testing.assert_allclose(a, [0.0, 359.999, 0.0, 180.0])
+    assert np.all((a >= 0) & (a < 360))
+
+
+def _circular(a, b) -> np.ndarray:
+    return np.abs(wrap_degrees(np.asarray(a, np.float64) - np.asarray(b, np.float64)))
+
+
+def test_azimuth_is_the_comparison_with_the_built_in_reference_car():
+    est = PoseEstimator(tiny_model(4))
+    view, ref_orbit = est.reference(20)
+    assert view.shape == (1, 3, 32, 32) and ref_orbit.shape == (1, K, 2)
+    assert float(view.max()) > 0.2 and float(view[0, :, 0, 0].max()) == 0.0  # a car, on black
+    assert est.reference(20)[1] is ref_orbit  # rendered once per elevation, then kept
+    assert est.reference(30)[1] is not ref_orbit
+    assert _circular(est.azimuth(view, elevation=20), 0.0) < 1e-3  # the reference against itself
+    x = torch.rand(5, 3, 32, 32)
+    for method in ("fourier", "bin", "parabolic"):
+        got = est.azimuth(x, elevation=20, method=method)
+        assert got.shape == (5,) and np.all((got >= 0) & (got < 360))
+        assert np.all(_circular(got, est.absolute(x, reference=(view, 0.0), method=method)) < 1e-4)
+    assert isinstance(est.azimuth(x[0], elevation=20), float)
+    with pytest.raises(ValueError, match=r"elevation must be within \[-90, 90\] degrees, got 95"):
+        est.azimuth(x, elevation=95)
+    with pytest.raises(ValueError, match="ref_theta must be a finite angle"):
+        est.absolute(x, reference=(view, float("nan")))
+
+
+def test_the_shipped_model_gives_the_azimuth_of_an_unseen_car():
+    # The demo's procedural car was not among the training cars.
+    from orbitnet import meshes
+    from orbitnet.cli import DEMO_CAR_SEED
+    from orbitnet.render import Renderer
+
+    r = Renderer(size=64)
+    car = r.add(meshes.procedural_car(DEMO_CAR_SEED))
+    # Measured: a 9-degree median, 69% within 30 degrees, 19% front/back flips (chance: 90, 17%).
+    az = np.arange(36) * 10.0 + 5.0
+    views = r.render_orbits([car] * 36, azimuths=[0.0], elevations=[10.0], start_azimuths=az)[:, 0, 0]
+    err = _circular(PoseEstimator.from_checkpoint().azimuth(views, elevation=10), az)
+    assert np.median(err) < 20 and np.mean(err < 30) > 0.5, np.round(err, 1)
