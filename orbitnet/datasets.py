@@ -10,24 +10,30 @@ see the README's *Conventions*); each reader also keeps the data set's own value
 
 EPFL Multi-View Car (``epfl-gims08``)
 --------------------------------------
-``tripod-seq/tripod-seq.txt`` describes the 20 turntable sequences, one item per line, as the
-data set's README gives it::
+``tripod-seq/tripod-seq.txt`` describes the 20 turntable sequences in seven lines, as the data
+set ships it (and as the readers published with other work on it parse it)::
 
-    number of sequences
-    image width  image height
+    number of sequences  image width  image height      (20 376 250)
     frames in seq. 1  frames in seq. 2  ...
-    printf format of the image files      (tripod_seq_%02d_%03d.jpg: sequence, frame, from 1)
-    printf format of the bounding boxes   (bbox_%02d.txt; optional here)
-    frames covering 360 degrees in seq. 1  ...
+    printf format of the image files      (tripod_seq_%02i_%03i.jpg: sequence, frame, from 1)
+    printf format of the bounding boxes   (bbox_%02i.txt; optional here)
+    frames of one full turn in seq. 1  ...
     frame number of the frontal view in seq. 1  ...
     rotation sense of seq. 1  ...         (+1 clockwise seen from the top, -1 counter-clockwise)
 
-Labels come from the frame number, assuming a constant turntable speed (the standard
-procedure): the turntable angle of frame ``f`` is ``(f - frontal) * 360 / frames_per_360``, and
-since this project's azimuth turns counter-clockwise, ``azimuth = -sense * angle mod 360``. The
-cars turn more than once in most sequences; every frame is kept, its angle taken mod 360.
-Sequences 1-10 are the training split and 11-20 the test split (Ghodrati et al., as the paper).
-``bbox_%02d.txt`` holds one ``x y width height`` line per frame (top-left corner, pixels).
+The first line may also hold the number of sequences alone. ``times.txt`` beside it gives the
+capture time of every frame, in seconds, one line per sequence.
+
+Labels follow the standard procedure (Ozuysal et al., as the paper does): the turntable turns
+at a constant angular velocity, timed by the capture times, so frame ``f``'s angle is
+``(t_f - t_frontal) * 360 / (t_turn - t_1)`` with ``t_turn`` the time of the frame that ends
+the first full turn. The photographs were not taken at a constant rate, so the frame number
+alone is only an approximation; it is used, as ``(f - frontal) * 360 / frames_per_turn``, with a
+warning, when ``times.txt`` is missing (:attr:`EPFLCars.labels` says which). This project's
+azimuth turns counter-clockwise, so ``azimuth = -sense * angle mod 360``. The cars turn more
+than once in most sequences; every frame is kept, its angle taken mod 360. Sequences 1-10 are
+the training split and 11-20 the test split (Ghodrati et al., as the paper).
+``bbox_%02i.txt`` holds one ``x y width height`` line per frame (top-left corner, pixels).
 
 PASCAL3D+ cars
 --------------
@@ -70,6 +76,7 @@ ground-truth boxes (``accuracy_24``); :func:`average_viewpoint_precision` takes 
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, List, Optional, Sequence, Tuple, Union
@@ -143,17 +150,28 @@ def load_crops(samples: Iterable, size: int = 64, crop: bool = True) -> torch.Te
 
 @dataclass(frozen=True)
 class EPFLSequence:
-    """One turntable sequence of ``tripod-seq.txt`` (frames numbered from 1)."""
+    """One turntable sequence of ``tripod-seq.txt`` (frames numbered from 1).
+
+    ``times`` holds the capture time of each frame in seconds (``times.txt``), or is None: the
+    angles then come from the frame numbers.
+    """
 
     index: int
     frames: int
     frames_per_360: float
     frontal: int
     sense: int
+    times: Optional[Tuple[float, ...]] = None
 
     def turntable_angle(self, frame) -> np.ndarray:
         """The turntable's angle at ``frame`` from the frontal frame, degrees in [0, 360), in its own sense."""
-        return np.mod((np.asarray(frame, np.float64) - self.frontal) * 360.0 / self.frames_per_360, 360.0)
+        f = np.asarray(frame, np.float64)
+        if self.times is None:
+            return np.mod((f - self.frontal) * 360.0 / self.frames_per_360, 360.0)
+        t = np.asarray(self.times, np.float64)
+        i = np.asarray(frame, np.int64) - 1
+        turn = t[int(self.frames_per_360) - 1] - t[0]  # seconds of the first full turn
+        return np.mod((t[i] - t[self.frontal - 1]) * 360.0 / turn, 360.0)
 
     def azimuth(self, frame) -> np.ndarray:
         """This project's azimuth of ``frame``: ``-sense * turntable_angle`` mod 360."""
@@ -196,14 +214,19 @@ class EPFLCars:
     Attributes
     ----------
     sequences : dict int -> EPFLSequence
-    width, height : int
+    width, height : int or None
+        The image size of the first line (None where the line holds the count alone).
+    labels : {"times", "frames"}
+        Where the angles come from: the capture times of ``times.txt`` (the standard procedure)
+        or, without that file, the frame numbers (with a warning).
     samples : list of EPFLSample
         The frames of the split, in sequence and frame order.
 
     Raises
     ------
     ValueError
-        Missing or malformed ``tripod-seq.txt`` (naming the file and line), missing images.
+        Missing or malformed ``tripod-seq.txt`` or ``times.txt`` (naming the file and line),
+        missing images.
     """
 
     def __init__(self, root: PathLike, split: Union[str, Sequence[int]] = "test", check_files: bool = True):
@@ -254,31 +277,74 @@ class EPFLCars:
             except ValueError:
                 fail(line, f"expected numbers ({what}), got {' '.join(toks)}")
 
-        n = numbers(0, 1, "the number of sequences", int)[0]
+        if not lines:
+            fail(1, "the file is empty")
+        line, toks = lines[0]
+        if len(toks) not in (1, 3):
+            fail(line, f"expected the number of sequences and the image width and height "
+                       f"(e.g. 20 376 250), got {' '.join(toks)}")
+        try:
+            n, *size = (int(float(t)) for t in toks)
+        except ValueError:
+            fail(line, f"expected numbers (the number of sequences, width, height), got {' '.join(toks)}")
         if n < 1:
-            fail(lines[0][0], f"the number of sequences must be positive, got {n}")
-        self.width, self.height = numbers(1, 2, "image width and height", int)
-        frames = numbers(2, n, "frames per sequence", int)
+            fail(line, f"the number of sequences must be positive, got {n}")
+        self.width, self.height = size if size else (None, None)
+        frames = numbers(1, n, "frames per sequence", int)
         # One or two printf formats follow: the images', then (in the published file) the boxes'.
-        k, formats = 3, []
+        k, formats = 2, []
         while k < len(lines) and "%" in " ".join(lines[k][1]) and len(formats) < 2:
             formats.append(" ".join(lines[k][1]))
             k += 1
         if not formats:
-            fail(lines[min(3, len(lines) - 1)][0], "expected the printf format of the image files "
-                                                   "(e.g. tripod_seq_%02d_%03d.jpg)")
+            fail(lines[min(2, len(lines) - 1)][0], "expected the printf format of the image files "
+                                                   "(e.g. tripod_seq_%02i_%03i.jpg)")
         self.image_format = formats[0]
         self.box_format = formats[1] if len(formats) > 1 else None
-        per360 = numbers(k, n, "frames covering 360 degrees per sequence")
+        per360 = numbers(k, n, "frames of one full turn per sequence")
         frontal = numbers(k + 1, n, "frontal frame per sequence", int)
         sense = numbers(k + 2, n, "rotation sense per sequence", int)
-        self.sequences = {}
         for i in range(n):
             if frames[i] < 1 or per360[i] <= 0:
-                fail(lines[2][0], f"sequence {i + 1}: frames and frames per 360 degrees must be positive")
+                fail(lines[1][0], f"sequence {i + 1}: frames and frames per 360 degrees must be positive")
+            if not 1 <= frontal[i] <= frames[i]:
+                fail(lines[k + 1][0], f"sequence {i + 1}: the frontal frame must be within 1..{frames[i]}, "
+                                      f"got {frontal[i]}")
             if sense[i] not in (-1, 1):
                 fail(lines[k + 2][0], f"sequence {i + 1}: rotation sense must be +1 or -1, got {sense[i]}")
-            self.sequences[i + 1] = EPFLSequence(i + 1, frames[i], float(per360[i]), frontal[i], sense[i])
+        times = self._times(meta.parent / "times.txt", frames, per360)
+        self.labels = "frames" if times is None else "times"
+        if times is None:
+            warnings.warn(f"EPFL cars: no times.txt beside {meta}: angles from frame numbers, which "
+                          f"assumes a constant capture rate (the standard labels use the capture times)",
+                          RuntimeWarning, stacklevel=3)
+        self.sequences = {
+            i + 1: EPFLSequence(i + 1, frames[i], float(per360[i]), frontal[i], sense[i],
+                                None if times is None else times[i])
+            for i in range(n)}
+
+    @staticmethod
+    def _times(path: Path, frames: list, per360: list) -> Optional[List[Tuple[float, ...]]]:
+        """The capture times of ``times.txt``, a line of seconds per sequence; None if there is no such file."""
+        if not path.is_file():
+            return None
+        rows = [(i + 1, ln.split()) for i, ln in enumerate(path.read_text().splitlines()) if ln.strip()]
+        if len(rows) < len(frames):
+            raise ValueError(f"{path}: capture times for {len(rows)} of the {len(frames)} sequences")
+        out = []
+        for s, ((line, toks), n) in enumerate(zip(rows, frames), 1):
+            try:
+                t = tuple(float(v) for v in toks)
+            except ValueError:
+                raise ValueError(f"{path}:{line}: expected capture times in seconds, got {' '.join(toks[:4])} ...") from None
+            if len(t) < n:
+                raise ValueError(f"{path}:{line}: {len(t)} capture times for the {n} frames of sequence {s}")
+            turn = int(per360[s - 1])
+            if turn > n or turn < 2 or not t[turn - 1] > t[0]:
+                raise ValueError(f"{path}:{line}: sequence {s}: the full turn ends at frame {turn}, which "
+                                 f"needs {turn} increasing capture times (has {n} frames)")
+            out.append(t[:n])
+        return out
 
     def _boxes(self, s: int, frames: int) -> Optional[list]:
         if self.box_format is None:

@@ -650,6 +650,7 @@ def evaluate_dataset(estimator: PoseEstimator, dataset, renderer=None, *, refere
     info = renderer.info()
     protocol = {
         "dataset": type(dataset).__name__, "root": str(getattr(dataset, "root", "")),
+        "labels": getattr(dataset, "labels", "annotations"),  # EPFL: from capture "times" or "frames"
         "meshes": names, "images": int(az.size),
         "relative_pairs": int(rel["true"].size) if rel else 0, "absolute_views": int(az.size),
         "pairs_per_group": pairs, "crop": bool(crop),

@@ -216,6 +216,7 @@ def test_cli_eval_on_epfl_and_pascal3d(tmp_path, capsys):
     assert "\nsequence 1 " in out and "\nsequence 3 " in out and "\nsequence 2 " not in out
     doc = json.loads(report.read_text())
     assert doc["protocol"]["dataset"] == "EPFLCars" and doc["reports"]["absolute"]["bin"]["n"] == 8
+    assert doc["protocol"]["labels"] == "times"  # the fixture has times.txt, as the data set does
     assert png_size(tmp_path / "plots" / "errors_relative.png")[0] > 100
 
     write_pascal(tmp_path / "pascal")

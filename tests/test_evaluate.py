@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from orbitnet.datasets import EPFLCars, Pascal3DCars, average_viewpoint_precision, crop_to_square
+from orbitnet.datasets import EPFLCars, EPFLSequence, Pascal3DCars, average_viewpoint_precision, crop_to_square
 from orbitnet.evaluate import (REPORT_KEYS, angular_error, bin_accuracy, bin_index, evaluate_meshes,
                                evaluate_orbits, format_reports, pose_report)
 from orbitnet.model import OrbitNet, OrbitNetConfig, orbit
@@ -208,19 +208,27 @@ def test_evaluate_meshes_skips_bad_meshes_and_checks_arguments(renderer32, tmp_p
 
 # ---- EPFL Multi-View Car ---------------------------------------------------------------------------
 
-def write_epfl(root, frames=4, per360=8, frontal=(2,), sense=(1,), n=2, with_bbox=True, images=True):
-    """An epfl-gims08 tree: tripod-seq/tripod-seq.txt in the published layout, images, boxes."""
+def write_epfl(root, frames=4, per360=4, frontal=(2,), sense=(1,), n=2, with_bbox=True, images=True,
+               times="uniform"):
+    """An epfl-gims08 tree in the published layout: tripod-seq/tripod-seq.txt, times.txt, images, boxes.
+
+    ``times``: "uniform" (a frame every 2 s), None (no times.txt) or a list of seconds for
+    every sequence.
+    """
     from skimage.io import imsave
 
     folder = root / "tripod-seq"
     folder.mkdir(parents=True)
     frontal = list(frontal) * n if len(frontal) == 1 else list(frontal)
     sense = list(sense) * n if len(sense) == 1 else list(sense)
-    lines = [f"{n}", "16 12", " ".join([str(frames)] * n), "tripod_seq_%02d_%03d.jpg"]
+    lines = [f"{n} 16 12", " ".join([str(frames)] * n), "tripod_seq_%02i_%03i.jpg"]
     if with_bbox:
-        lines.append("bbox_%02d.txt")
+        lines.append("bbox_%02i.txt")
     lines += [" ".join([str(per360)] * n), " ".join(map(str, frontal)), " ".join(map(str, sense))]
     (folder / "tripod-seq.txt").write_text("\n".join(lines) + "\n")
+    if times is not None:
+        seconds = [2 * f for f in range(frames)] if times == "uniform" else list(times)
+        (folder / "times.txt").write_text("".join(" ".join(map(str, seconds)) + " \n" for _ in range(n)))
     for s in range(1, n + 1):
         if with_bbox:
             (folder / f"bbox_{s:02d}.txt").write_text("".join(f"{2} {1} {8} {6}\n" for _ in range(frames)))
@@ -232,8 +240,11 @@ def write_epfl(root, frames=4, per360=8, frontal=(2,), sense=(1,), n=2, with_bbo
 
 
 def test_epfl_reader_angles_split_and_boxes(tmp_path):
-    write_epfl(tmp_path, frames=5, per360=8, frontal=(2, 3), sense=(1, -1), n=2)
-    ds = EPFLCars(tmp_path, split=[1, 2])
+    # Without times.txt the angles come from the frame numbers, with a warning.
+    write_epfl(tmp_path, frames=5, per360=8, frontal=(2, 3), sense=(1, -1), n=2, times=None)
+    with pytest.warns(RuntimeWarning, match="no times.txt beside .*angles from frame numbers"):
+        ds = EPFLCars(tmp_path, split=[1, 2])
+    assert ds.labels == "frames"
     assert len(ds) == 10 and ds.width == 16 and ds.height == 12
     s1 = [s for s in ds.samples if s.sequence == 1]
     # Sequence 1 turns clockwise (+1), 45 degrees a frame, frontal at frame 2: our azimuth goes down.
@@ -249,8 +260,22 @@ def test_epfl_reader_angles_split_and_boxes(tmp_path):
     assert float(x[0, :, :4].abs().max()) == 0.0 and float(x[0, 0, 16, 16]) == pytest.approx(40 / 255, abs=0.02)
 
 
+def test_epfl_labels_come_from_the_capture_times(tmp_path):
+    # The standard labels: constant angular velocity in time, not in frames. Frames 1-4 make the
+    # first full turn in 4 s (90 degrees a second); the frontal view is frame 2, at t = 1 s.
+    write_epfl(tmp_path, frames=6, per360=4, frontal=(2,), sense=(-1,), n=1, times=[0, 1, 3, 4, 6, 7])
+    ds = EPFLCars(tmp_path, split=[1])
+    assert ds.labels == "times" and ds.sequences[1].times == (0, 1, 3, 4, 6, 7)
+    assert [s.turntable_angle for s in ds.samples] == [270.0, 0.0, 180.0, 270.0, 90.0, 180.0]
+    # Counter-clockwise (-1) is this project's sense: the azimuth is the turntable angle.
+    assert [s.azimuth for s in ds.samples] == [270.0, 0.0, 180.0, 270.0, 90.0, 180.0]
+    # The frame numbers alone would give 90 degrees a frame: 270, 0, 90, 180, 270, 0.
+    assert EPFLSequence(1, 6, 4.0, 2, -1).turntable_angle([1, 2, 3, 4, 5, 6]).tolist() == \
+        [270.0, 0.0, 90.0, 180.0, 270.0, 0.0]
+
+
 def test_epfl_standard_splits_and_layout_without_box_line(tmp_path):
-    write_epfl(tmp_path, frames=2, n=20, with_bbox=False, images=False)
+    write_epfl(tmp_path, frames=2, per360=2, n=20, with_bbox=False, images=False)
     test = EPFLCars(tmp_path / "tripod-seq", split="test", check_files=False)
     assert sorted({s.sequence for s in test.samples}) == list(range(11, 21))
     assert all(s.box is None for s in test.samples)
@@ -266,8 +291,18 @@ def test_epfl_reader_errors(tmp_path):
     folder = write_epfl(tmp_path, n=2, images=False)
     meta = folder / "tripod-seq.txt"
     lines = meta.read_text().splitlines()
-    meta.write_text("\n".join(lines[:2] + ["4"] + lines[3:]) + "\n")  # one frame count for two sequences
-    with pytest.raises(ValueError, match=r"tripod-seq.txt:3: expected 2 values \(frames per sequence\)"):
+    meta.write_text("\n".join(lines[:1] + ["4"] + lines[2:]) + "\n")  # one frame count for two sequences
+    with pytest.raises(ValueError, match=r"tripod-seq.txt:2: expected 2 values \(frames per sequence\)"):
+        EPFLCars(tmp_path, split="all", check_files=False)
+    meta.write_text("\n".join(["2 376"] + lines[1:]) + "\n")
+    with pytest.raises(ValueError, match=r"tripod-seq.txt:1: expected the number of sequences and the image "
+                                         r"width and height \(e.g. 20 376 250\), got 2 376"):
+        EPFLCars(tmp_path, split="all", check_files=False)
+    meta.write_text("\n".join(["2"] + lines[1:]) + "\n")  # the count alone: accepted, no image size
+    ds = EPFLCars(tmp_path, split="all", check_files=False)
+    assert ds.width is None and len(ds) == 8
+    meta.write_text("\n".join(lines[:-2] + ["2 5", lines[-1]]) + "\n")
+    with pytest.raises(ValueError, match=r"sequence 2: the frontal frame must be within 1..4, got 5"):
         EPFLCars(tmp_path, split="all", check_files=False)
     meta.write_text("\n".join(lines[:-1] + ["1 2"]) + "\n")
     with pytest.raises(ValueError, match="rotation sense must be \\+1 or -1, got 2"):
@@ -275,6 +310,14 @@ def test_epfl_reader_errors(tmp_path):
     meta.write_text("\n".join(lines) + "\n")
     with pytest.raises(ValueError, match=r"sequences 1-2, not \[11"):
         EPFLCars(tmp_path, split="test", check_files=False)
+    times = folder / "times.txt"
+    for text, message in [("0 2 4 6\n", r"times.txt: capture times for 1 of the 2 sequences"),
+                          ("0 2 4 6\n0 2 4\n", r"times.txt:2: 3 capture times for the 4 frames of sequence 2"),
+                          ("0 2 4 6\n0 2 x 6\n", r"times.txt:2: expected capture times in seconds"),
+                          ("0 2 4 6\n0 0 0 0\n", r"times.txt:2: sequence 2: the full turn ends at frame 4")]:
+        times.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            EPFLCars(tmp_path, split="all", check_files=False)
 
 
 # ---- PASCAL3D+ ----------------------------------------------------------------------------------------
@@ -419,7 +462,7 @@ def test_plots_write_pngs(tmp_path, renderer32):
 def test_evaluate_dataset_on_epfl_sequences(tmp_path, renderer32):
     from orbitnet.evaluate import evaluate_dataset
 
-    write_epfl(tmp_path, frames=5, per360=8, n=12)
+    write_epfl(tmp_path, frames=5, per360=5, n=12)
     test = EPFLCars(tmp_path, split=[11, 12])
     est = tiny_estimator()
     res = evaluate_dataset(est, test, renderer32, reference_elevation=20.0)
