@@ -223,6 +223,12 @@ def _print_help(parser, args) -> int:
 def _cmd_data_torcs(args) -> int:
     from .torcs import HELD_OUT_CARS, extract_torcs
 
+    if args.dest is None:  # DIR is optional to argparse only to say this, not a bare "required"
+        hint = ""
+        if args.split not in (None, "default"):
+            hint = (f"; --split took {args.split!r} as its list of cars (its list is optional): give the "
+                    f"folder first, `orbitnet data torcs {args.split} --split`")
+        raise ValueError(f"data torcs: the folder DIR to write the cars to is missing{hint}")
     test = None
     if args.split is not None:
         test = HELD_OUT_CARS if args.split == "default" else tuple(
@@ -591,7 +597,8 @@ def _compare_two(args, est, b: Path) -> int:
     K = c.K
     print(f"pose difference theta_B - theta_A of B = {b} from A = {args.a}")
     print("degrees, counter-clockwise seen from above, in (-180, 180]:")
-    rows = [(f"orbit bin (paper, delta* = {int(c.delta[0])} of {K})", f"{float(c.degrees[0]):+8.2f}"),
+    rows = [(f"orbit bin (paper: delta* = {int(c.delta[0])} of {K}, -delta* x {360 / K:g})",
+             f"{float(c.degrees[0]):+8.2f}"),
             ("sub-bin, Fourier fit of M", f"{float(c.degrees_fourier[0]):+8.2f}"),
             ("sub-bin, parabolic peak of M", f"{float(c.degrees_parabolic[0]):+8.2f}"),
             ("undirected orbit metric (paper)", f"{float(c.undirected_degrees[0]):8.2f}")]
@@ -979,7 +986,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = dsub.add_parser("torcs", help="extract the 17 TORCS cars of Debian's torcs-data into DIR",
                         description="Copy the textured TORCS cars (AC3D .acc + SGI .rgb) into DIR/<car>/, "
                                     "from the installed torcs-data, a given .deb, or 'apt-get download'.")
-    t.add_argument("dest", metavar="DIR")
+    t.add_argument("dest", metavar="DIR", nargs="?", help="folder to write the cars to (created if missing)")
     t.add_argument("--deb", help="an already downloaded torcs-data_*.deb")
     t.add_argument("--split", nargs="?", const="default", metavar="CARS",
                    help="put the named cars (comma list; without a list, the five held out from "

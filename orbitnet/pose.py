@@ -529,7 +529,7 @@ def _device(device: Union[str, int, torch.device]) -> torch.device:
                          f"got {device!r}") from None
 
 
-def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, torch.device] = "cpu") -> OrbitNet:
+def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, torch.device] = "auto") -> OrbitNet:
     """An :class:`~orbitnet.model.OrbitNet` from a checkpoint, in eval mode.
 
     Reads the checkpoints that ``orbitnet train`` writes (:func:`orbitnet.train.load_checkpoint`:
@@ -545,7 +545,9 @@ def load_model(path: Union[str, os.PathLike, None] = None, device: Union[str, to
     path : str or PathLike, optional
         A checkpoint file or a training run folder. ``None``: the model shipped with the
         package, :data:`DEFAULT_MODEL`.
-    device : str or torch.device
+    device : str, int or torch.device
+        ``"auto"`` (default: CUDA when present, as on the command line), ``"cpu"``, ``"cuda"``,
+        ``"cuda:N"``, ...
 
     Raises
     ------
@@ -602,8 +604,8 @@ class PoseEstimator:
     ----------
     model : OrbitNet
         A trained orbit generator; only its encoder is used (:meth:`OrbitNet.generate_orbit`).
-    device : str or torch.device
-        Where the model runs.
+    device : str, int or torch.device
+        Where the model runs: ``"auto"`` (default: CUDA when present), ``"cpu"``, ``"cuda:N"``, ...
     background : float or (3,) sequence
         Behind transparent pixels of RGBA input, see :func:`prepare_images` (default black).
     batch_size : int
@@ -611,12 +613,14 @@ class PoseEstimator:
 
     Examples
     --------
-    >>> est = PoseEstimator.from_checkpoint("run/checkpoint.pt")
+    >>> est = PoseEstimator.from_checkpoint()               # the shipped model
+    >>> est = PoseEstimator.from_checkpoint("runs/cars")    # a training run (its last.pt), or a file
     >>> est.difference("a.png", "b.png")            # theta_b - theta_a, degrees in (-180, 180]
     >>> est.absolute("b.png", reference=("a.png", 30.0))   # theta_b in [0, 360)
+    >>> est.azimuth("b.png")                        # against the built-in reference car
     """
 
-    def __init__(self, model: OrbitNet, device: Union[str, torch.device] = "cpu", background=0.0,
+    def __init__(self, model: OrbitNet, device: Union[str, torch.device] = "auto", background=0.0,
                  batch_size: int = 256):
         if not isinstance(model, OrbitNet):
             raise ValueError(f"model must be an OrbitNet, got {type(model).__name__}")
@@ -630,7 +634,7 @@ class PoseEstimator:
 
     @classmethod
     def from_checkpoint(cls, path: Union[str, os.PathLike, None] = None,
-                        device: Union[str, torch.device] = "cpu", **kwargs) -> "PoseEstimator":
+                        device: Union[str, torch.device] = "auto", **kwargs) -> "PoseEstimator":
         """An estimator from a training checkpoint; ``None`` loads the model shipped with the package.
 
         Raises

@@ -1358,7 +1358,8 @@ class Trainer:
         if not self.dist.is_main:
             return
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "plots").mkdir(exist_ok=True)
+        if self.config.plots:
+            (self.run_dir / "plots").mkdir(exist_ok=True)
         if not self._resumed and (self.run_dir / "last.pt").exists():
             raise ValueError(f"{os.fspath(self.run_dir)!r} already holds a run (last.pt): resume "
                              "it with --resume, or choose another --out")

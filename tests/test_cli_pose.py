@@ -60,7 +60,7 @@ def test_cli_compare_with_checkpoint(tmp_path, capsys):
     assert main(["compare", a, b, "--checkpoint", str(tmp_path / "m.pt"), "--device", "cpu",
                  "--plot", str(plot)]) == 0
     out = capsys.readouterr().out
-    assert "theta_B - theta_A" in out and "orbit bin (paper, delta* =" in out and "Fourier" in out
+    assert "theta_B - theta_A" in out and "orbit bin (paper: delta* =" in out and "Fourier" in out
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # A plot path that cannot be written: an error naming it, not a traceback.
     (tmp_path / "plain").write_text("x")

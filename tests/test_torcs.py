@@ -54,3 +54,19 @@ def test_orbitnet_data_alone_shows_its_own_help(capsys):
     assert main(["data"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("usage: orbitnet data") and "torcs" in err and "trigger" in err
+
+
+def test_a_folder_taken_by_split_is_named_in_the_error(tmp_path, monkeypatch, capsys):
+    from orbitnet.cli import main
+
+    def no_download(*a, **k):
+        raise AssertionError("nothing may be downloaded without a destination")
+
+    monkeypatch.setattr(debian.subprocess, "run", no_download)
+    # `--split` takes an optional list, so `--split TORCS` swallows the folder.
+    assert main(["data", "torcs", "--split", "TORCS"]) == 2
+    err = capsys.readouterr().err
+    assert "the folder DIR to write the cars to is missing" in err
+    assert "--split took 'TORCS' as its list of cars" in err and "`orbitnet data torcs TORCS --split`" in err
+    assert main(["data", "torcs"]) == 2
+    assert "--split took" not in capsys.readouterr().err

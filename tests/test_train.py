@@ -217,6 +217,7 @@ def test_resume_continues_exactly(tmp_path):
     assert straight.data.state_dict() == resumed.data.state_dict()
     lines = (tmp_path / "b" / "metrics.csv").read_text().splitlines()
     assert [line.split(",")[0] for line in lines[1:]] == [str(s) for s in range(1, 9)]
+    assert not (tmp_path / "b" / "plots").exists()  # plots=False: no empty plots/ folder either
 
 
 def test_resume_with_workers_continues_the_live_stream_exactly(tmp_path):
