@@ -497,7 +497,7 @@ def print_table(results: list) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--mesh", default=DEFAULT_MESH, help="TORCS AC3D car (.acc/.ac); default car1-trb1")
-    ap.add_argument("--quick", action="store_true", help="fewer repetitions (a rough figure in ~45 s instead of ~70 s)")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions (a rough figure in about 50 s instead of about 80 s on 2 cores)")
     ap.add_argument("--json", metavar="OUT", help="write the figures to this JSON file")
     ap.add_argument("--backend", default="auto", help="orbitnet backend (default auto)")
     ap.add_argument("--no-pyrender", action="store_true", help="skip the pyrender baseline")
