@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Install what orbitnet needs on a Debian machine: the renderer's system libraries (apt, only the
-# missing ones) and a virtual environment with torch (CPU wheel, pinned) and the package itself.
+# missing ones) and a virtual environment with torch (pinned) and the package itself.
 # Idempotent: a second run only checks. Usage: scripts/bootstrap.sh [VENV_DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,8 +29,12 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PYTHON" -m venv "$VENV"
 fi
 PIP=("$VENV/bin/python" -m pip install -q --disable-pip-version-check)
-# torch first and pinned: an unpinned requirement would pull a CUDA build of several GB.
-"$VENV/bin/python" -c "import torch" >/dev/null 2>&1 || "${PIP[@]}" "torch==2.13.0"
+# torch first and pinned (the version the tests run with). Where it comes from is pip's
+# configuration: this project's machines carry a CPU wheel (find-links); elsewhere PyPI's Linux
+# wheel brings CUDA libraries of several GB, and TORCH_INDEX_URL (for example
+# https://download.pytorch.org/whl/cpu) names the index to take it from instead.
+"$VENV/bin/python" -c "import torch" >/dev/null 2>&1 || \
+  "${PIP[@]}" ${TORCH_INDEX_URL:+--index-url "$TORCH_INDEX_URL"} "torch==2.13.0"
 "${PIP[@]}" "scikit-build-core>=0.8" "pybind11>=2.11" cmake ninja
 echo "bootstrap: building and installing orbitnet into $VENV"
 "${PIP[@]}" --no-build-isolation -e ".[test]"
