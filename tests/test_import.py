@@ -180,6 +180,16 @@ def test_bad_axis_options(r, tmp_path):
         r.load(path, timeout=0)
 
 
+@pytest.mark.parametrize("limits", [{"timeout": 4294967.3}, {"timeout": float("inf")},
+                                    {"max_memory_mb": 2**44}, {"max_memory_mb": 2**63}])
+def test_long_timeouts_and_huge_memory_limits_mean_no_limit(r, tmp_path, limits):
+    # The helper's deadline went through an int of milliseconds (4294967.3 s wrapped to 4 ms, and
+    # inf overflowed the conversion: both killed the importer at once), and its address-space
+    # limit through a shift that wrapped 2**44 MiB to 0 bytes ("ran out of its memory limit").
+    path = meshes.cube().save_obj(tmp_path / "cube.obj")
+    assert r.load(path, **limits).triangles == 12
+
+
 def test_missing_import_helper(r, tmp_path, monkeypatch):
     path = meshes.cube().save_obj(tmp_path / "cube.obj")
     monkeypatch.setenv("ORBITNET_IMPORT_HELPER", str(tmp_path / "no-helper"))

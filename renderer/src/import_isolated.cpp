@@ -9,6 +9,7 @@
 
 #include <cerrno>
 #include <chrono>
+#include <climits>
 #include <cstring>
 #include <thread>
 
@@ -26,6 +27,19 @@ struct Fd {
     void close() {
         if (fd >= 0) ::close(fd);
         fd = -1;
+    }
+};
+
+/// The helper process: killed and reaped on every path that leaves it unwaited (timeouts, and
+/// exceptions while its output is read), so that no child outlives the call or stays a zombie.
+struct Child {
+    pid_t pid = -1;
+    ~Child() {
+        if (pid > 0) {
+            kill(pid, SIGKILL);
+            while (waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
+            }
+        }
     }
 };
 
@@ -58,25 +72,25 @@ MeshData import_mesh_isolated(const std::string& path, const std::string& helper
     posix_spawn_file_actions_adddup2(&actions, err_w.fd, 2);
     std::string arg0 = helper, arg1 = "--max-memory-mb", arg2 = std::to_string(max_memory_mb), arg3 = path;
     char* argv[] = {arg0.data(), arg1.data(), arg2.data(), arg3.data(), nullptr};
-    pid_t pid = -1;
-    const int rc = posix_spawn(&pid, helper.c_str(), &actions, nullptr, argv, environ);
+    Child child;
+    const int rc = posix_spawn(&child.pid, helper.c_str(), &actions, nullptr, argv, environ);
     posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) child.pid = -1;
     ORBIT_CHECK(rc == 0, "cannot start the import helper '", helper, "': ", std::strerror(rc));
     out_w.close();
     err_w.close();
 
     std::vector<uint8_t> blob;
     std::string err_text;
-    const auto deadline = std::chrono::steady_clock::now() +
-                          std::chrono::duration<double>(timeout_s);
-    auto kill_child = [&] {
-        kill(pid, SIGKILL);
-        waitpid(pid, nullptr, 0);
-    };
+    // Time left in whole milliseconds, computed in double seconds and capped at what poll()
+    // takes: a timeout beyond INT_MAX ms (24.8 days) or an infinite one must wait, not wrap
+    // around (4294967.3 s became 4 ms) or overflow the conversion (inf).
+    const auto start = std::chrono::steady_clock::now();
     auto remaining_ms = [&] {
-        auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-            deadline - std::chrono::steady_clock::now());
-        return static_cast<int>(std::max<long long>(0, left.count()));
+        const double left_ms =
+            (timeout_s - std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()) * 1000;
+        if (!(left_ms > 0)) return 0;
+        return left_ms >= double(INT_MAX) ? INT_MAX : static_cast<int>(left_ms);
     };
     char buf[1 << 16];
     while (out_r.fd >= 0 || err_r.fd >= 0) {
@@ -86,10 +100,11 @@ MeshData import_mesh_isolated(const std::string& path, const std::string& helper
         if (err_r.fd >= 0) fds[n++] = {err_r.fd, POLLIN, 0};
         const int ready = poll(fds, static_cast<nfds_t>(n), remaining_ms());
         if (ready < 0 && errno == EINTR) continue;
-        if (ready <= 0) {
-            kill_child();
+        ORBIT_CHECK(ready >= 0, path, ": poll on the importer's output failed: ", std::strerror(errno));
+        if (ready == 0) {
+            if (remaining_ms() > 0) continue;  // a wait capped at INT_MAX ms ended early
             throw RenderError(detail::format(path, ": the importer did not finish within ",
-                                             timeout_s, " s and was killed"));
+                                             timeout_s, " s and was killed"));  // ~Child kills it
         }
         for (int i = 0; i < n; ++i) {
             if (!(fds[i].revents & (POLLIN | POLLHUP | POLLERR))) continue;
@@ -108,11 +123,17 @@ MeshData import_mesh_isolated(const std::string& path, const std::string& helper
     // Both pipes closed: the child is exiting (or closed them and hangs: bounded by the deadline).
     int status = 0;
     for (;;) {
-        const pid_t w = waitpid(pid, &status, WNOHANG);
-        if (w == pid) break;
-        if (w < 0 && errno != EINTR) throw RenderError(path + ": waitpid failed");
+        const pid_t w = waitpid(child.pid, &status, WNOHANG);
+        if (w == child.pid) {
+            child.pid = -1;  // reaped
+            break;
+        }
+        if (w < 0 && errno != EINTR) {
+            const int err = errno;
+            if (err == ECHILD) child.pid = -1;  // reaped elsewhere (SIGCHLD ignored): its pid may be reused
+            throw RenderError(path + ": waitpid failed: " + std::strerror(err));
+        }
         if (remaining_ms() == 0) {
-            kill_child();
             throw RenderError(detail::format(path, ": the importer did not exit within ",
                                              timeout_s, " s and was killed"));
         }

@@ -206,6 +206,35 @@ int main() {
     }
     EXPECT(throws<orbit::RenderError>([&] { orbit::import_mesh_isolated("/nonexistent.obj", ORBIT_IMPORT_HELPER, 5); },
                                       "no such file"));
+    {
+        // Timeouts beyond INT_MAX ms or infinite, and memory limits whose byte count overflows,
+        // mean "no limit": 4294967.3 s wrapped to a 4 ms deadline, inf overflowed its conversion
+        // to milliseconds (undefined; on x86 an immediate kill), and 2^44 MiB shifted to 0 bytes.
+        char dir[] = "/tmp/orbit_test_XXXXXX";
+        EXPECT(mkdtemp(dir) != nullptr);
+        const std::string obj = std::string(dir) + "/tri.obj";
+        FILE* f = std::fopen(obj.c_str(), "w");
+        std::fputs("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 3 4\nf 2 3 4\n", f);
+        std::fclose(f);
+        for (double timeout : {4294967.3, double(INFINITY)}) {
+            try {
+                EXPECT(orbit::import_mesh_isolated(obj, ORBIT_IMPORT_HELPER, timeout).triangle_count() == 4);
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "  timeout %g: %s\n", timeout, e.what());
+                EXPECT(!"import with a long timeout failed");
+            }
+        }
+        for (size_t mb : {size_t(1) << 44, SIZE_MAX}) {
+            try {
+                EXPECT(orbit::import_mesh_isolated(obj, ORBIT_IMPORT_HELPER, 60, mb).triangle_count() == 4);
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "  max_memory_mb %zu: %s\n", mb, e.what());
+                EXPECT(!"import with a huge memory limit failed");
+            }
+        }
+        std::remove(obj.c_str());
+        rmdir(dir);
+    }
 
     {
         // Vertex colours stay on their faces: two triangles of a PLY without normals meet at a

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <new>
 #include <string>
 
@@ -32,7 +33,9 @@ int main(int argc, char** argv) {
                              "imports one mesh with assimp and writes it to stdout)\n", argv[0]);
         return 2;
     }
-    if (limit_mb > 0) {
+    // A limit whose byte count does not fit rlim_t exceeds any address space: no limit (shifting
+    // it wrapped around, 2^44 MiB became 0 bytes and every import "ran out of memory").
+    if (limit_mb > 0 && limit_mb <= (std::numeric_limits<rlim_t>::max() >> 20)) {
         const rlim_t bytes = rlim_t(limit_mb) << 20;
         const struct rlimit lim = {bytes, bytes};
         setrlimit(RLIMIT_AS, &lim);
