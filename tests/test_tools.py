@@ -63,6 +63,10 @@ def test_render_orbits_help(mesh_dir, tmp_path):
     (["--max-memory", "1.5", "-o", "x", "m.obj"], r"--max-memory needs an integer, got '1.5'"),
     (["--distance", "0.5", "-o", "x", "m.obj"], r"--distance must be > 1 .*got 0.5"),
     (["--fov", "180", "-o", "x", "m.obj"], r"--fov must be within \(0, 180\) degrees, got 180"),
+    # Finite as doubles but inf as floats: they passed the checks and were refused by the library
+    # only after the output directory had been made.
+    (["--distance", "1e39", "-o", "x", "m.obj"], r"--distance needs a finite number, got '1e39'"),
+    (["--start-azimuth", "-1e39", "-o", "x", "m.obj"], r"--start-azimuth needs a finite number, got '-1e39'"),
 ])
 def test_render_orbits_bad_arguments(args, message, tmp_path):
     res = run(BIN / "render_orbits", *args, cwd=tmp_path)

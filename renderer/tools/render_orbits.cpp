@@ -1,6 +1,7 @@
 // render_orbits: write a static dataset of turntable orbits (the baseline that live rendering
 // replaces). See --help.
 #include <dirent.h>
+#include <float.h>
 #include <limits.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -106,6 +107,14 @@ double parse_number(const std::string& s, const std::string& opt) {
     return v;
 }
 
+/// A number for a float option: beyond FLT_MAX it would become inf (and pass the option checks
+/// below, to be refused by the library only after the output directory was made).
+float parse_float(const std::string& s, const std::string& opt) {
+    const double v = parse_number(s, opt);
+    if (std::abs(v) > FLT_MAX) usage_error(opt + " needs a finite number, got '" + s + "'");
+    return float(v);
+}
+
 int parse_int(const std::string& s, const std::string& opt) {
     const double v = parse_number(s, opt);
     if (v != std::floor(v) || std::abs(v) > INT_MAX) usage_error(opt + " needs an integer, got '" + s + "'");
@@ -150,12 +159,12 @@ Options parse(int argc, char** argv) {
         else if (a == "--size") o.size = parse_int(value(), a);
         else if (a == "--azimuths") o.azimuths = parse_int(value(), a);
         else if (a == "--elevations") o.elevations = parse_elevations(value());
-        else if (a == "--start-azimuth") o.start_azimuth = float(parse_number(value(), a));
+        else if (a == "--start-azimuth") o.start_azimuth = parse_float(value(), a);
         else if (a == "--backend") o.backend = value();
         else if (a == "--device") o.device = parse_int(value(), a);
         else if (a == "--supersample") o.supersample = parse_int(value(), a);
-        else if (a == "--distance") o.distance = float(parse_number(value(), a));
-        else if (a == "--fov") o.fov = float(parse_number(value(), a));
+        else if (a == "--distance") o.distance = parse_float(value(), a);
+        else if (a == "--fov") o.fov = parse_float(value(), a);
         else if (a == "--up") o.up = value();
         else if (a == "--forward") o.forward = value();
         else if (a == "--batch") o.batch = parse_int(value(), a);
