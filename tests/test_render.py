@@ -721,6 +721,27 @@ def test_require_hardware_on_a_software_rasteriser():
             Renderer(size=16, require_hardware=True)
 
 
+@pytest.mark.parametrize("backend", ["egl", "osmesa"])
+def test_refused_software_contexts_are_freed(backend):
+    # A context that require_hardware refuses never reaches the registry and used to leak: about
+    # 2.3 MiB of driver state per attempt on llvmpipe, EGL and OSMesa alike.
+    try:
+        if Renderer(size=16, backend=backend).info()["hardware"]:
+            pytest.skip("hardware GL: require_hardware is not refused")
+    except RenderError as e:
+        pytest.skip(f"no {backend} backend here: {e}")
+
+    def rss_mib():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+    before = rss_mib()
+    for _ in range(40):
+        with pytest.raises(RenderError, match="hardware rendering was required"):
+            Renderer(size=16, backend=backend, require_hardware=True)
+    assert rss_mib() - before < 30  # 40 leaked contexts were about 90 MiB
+
+
 def test_backface_culling_leaves_closed_meshes_unchanged(renderer):
     refs = [renderer.add(meshes.procedural_car(s)) for s in range(3)] + [renderer.add(meshes.cube())]
     kw = dict(azimuths=8, elevations=[-10, 20, 50])

@@ -1,6 +1,7 @@
 // EGL contexts: the device platform (EGL_EXT_platform_device) and Mesa's surfaceless platform.
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <cstring>
@@ -92,8 +93,19 @@ public:
                                       EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
         context_ = eglCreateContext(display_, config, EGL_NO_CONTEXT, ctx_attribs);
         ORBIT_CHECK(context_ != EGL_NO_CONTEXT, egl_error("eglCreateContext (OpenGL 4.3 core)"));
-        ContextLock current(*this);  // (the derived class is complete here: virtual calls are safe)
-        finish_init(&get_proc);
+        try {
+            ContextLock current(*this);  // (the derived class is complete here: virtual calls are safe)
+            finish_init(&get_proc);
+        } catch (...) {
+            eglDestroyContext(display_, context_);  // a too-old context is not kept
+            throw;
+        }
+    }
+    /// Only contexts that never reached the registry end here (one that require_hardware refused):
+    /// the registry keeps the others for the life of the process. Each refused one used to leak
+    /// its driver context (about 2 MiB on llvmpipe).
+    ~EGLContextImpl() override {
+        if (getpid() == pid_) eglDestroyContext(display_, context_);
     }
 
     void make_current() override {
@@ -107,6 +119,7 @@ public:
 private:
     EGLDisplay display_;
     EGLContext context_ = EGL_NO_CONTEXT;
+    pid_t pid_ = getpid();  ///< A forked child never destroys its parent's context.
 };
 
 struct DeviceEntry {

@@ -1,6 +1,7 @@
 // OSMesa fallback, loaded with dlopen so that builds and machines without it still work
 // (newest Mesa releases removed OSMesa).
 #include <dlfcn.h>
+#include <unistd.h>
 
 #include <vector>
 
@@ -19,12 +20,14 @@ namespace {
 using CreateAttribsFn = OSMesaContext (*)(const int*, OSMesaContext);
 using MakeCurrentFn = GLboolean (*)(OSMesaContext, void*, GLenum, GLsizei, GLsizei);
 using GetProcFn = OSMESAproc (*)(const char*);
+using DestroyFn = void (*)(OSMesaContext);
 
 struct OSMesaLib {
     void* handle = nullptr;
     CreateAttribsFn create = nullptr;
     MakeCurrentFn make_current = nullptr;
     GetProcFn get_proc = nullptr;
+    DestroyFn destroy = nullptr;
 };
 
 OSMesaLib& osmesa() {
@@ -38,6 +41,7 @@ OSMesaLib& osmesa() {
             l.create = reinterpret_cast<CreateAttribsFn>(dlsym(l.handle, "OSMesaCreateContextAttribs"));
             l.make_current = reinterpret_cast<MakeCurrentFn>(dlsym(l.handle, "OSMesaMakeCurrent"));
             l.get_proc = reinterpret_cast<GetProcFn>(dlsym(l.handle, "OSMesaGetProcAddress"));
+            l.destroy = reinterpret_cast<DestroyFn>(dlsym(l.handle, "OSMesaDestroyContext"));
         }
         return l;
     }();
@@ -60,8 +64,17 @@ public:
         context_ = lib.create(attribs, nullptr);
         ORBIT_CHECK(context_, "OSMesaCreateContextAttribs failed for an OpenGL 4.3 core context");
         info_.backend = "osmesa";
-        ContextLock current(*this);  // (the derived class is complete here: virtual calls are safe)
-        finish_init(&get_proc);
+        try {
+            ContextLock current(*this);  // (the derived class is complete here: virtual calls are safe)
+            finish_init(&get_proc);
+        } catch (...) {
+            if (lib.destroy) lib.destroy(context_);  // a too-old context is not kept
+            throw;
+        }
+    }
+    /// Only contexts that never reached the registry end here (see EGLContextImpl).
+    ~OSMesaContextImpl() override {
+        if (getpid() == pid_ && osmesa().destroy) osmesa().destroy(context_);
     }
     void make_current() override {
         // OSMesa needs a colour buffer; all rendering goes to framebuffer objects.
@@ -73,6 +86,7 @@ public:
 private:
     OSMesaContext context_ = nullptr;
     std::vector<unsigned char> buffer_;
+    pid_t pid_ = getpid();  ///< A forked child never destroys its parent's context.
 };
 
 }  // namespace
