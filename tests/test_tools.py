@@ -174,6 +174,31 @@ def test_render_orbits_writes_a_static_dataset_and_skips_bad_meshes(mesh_dir, tm
         assert np.array_equal(np.array(png), unpremultiply(want[1]))
 
 
+def test_render_orbits_reports_a_dataset_json_it_cannot_write(tmp_path):
+    # The stream was never checked: status 0, and a dataset without its dataset.json.
+    out = tmp_path / "out"
+    (out / "dataset.json").mkdir(parents=True)
+    res = run(BIN / "render_orbits", "-q", "--size", "8", "--azimuths", "1", "--elevations", "0", "-o", out,
+              meshes.cube().save_ply(tmp_path / "cube.ply"))
+    assert res.returncode == 1, res.stderr
+    assert "cannot write" in res.stderr and "dataset.json" in res.stderr
+
+
+def test_render_orbits_follows_each_directory_once(tmp_path):
+    # Links to an ancestor used to be walked again and again: with two of them the walk grew
+    # exponentially and never ended.
+    tree = tmp_path / "tree"
+    (tree / "sub").mkdir(parents=True)
+    meshes.cube().save_ply(tree / "sub" / "cube.ply")
+    (tree / "sub" / "up").symlink_to("..")
+    (tree / "sub" / "self").symlink_to(".")
+    out = tmp_path / "out"
+    res = subprocess.run([str(BIN / "render_orbits"), "-q", "--size", "8", "--azimuths", "1", "--elevations", "0",
+                          "-o", str(out), str(tree)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert json.loads((out / "dataset.json").read_text())["meshes"] == 1
+
+
 def test_static_index_errors(tmp_path):
     with pytest.raises(ValueError, match=r"dataset\.json: missing"):
         StaticOrbitIndex(tmp_path)

@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <iomanip>
 #include <sstream>
 #include <string>
@@ -236,7 +237,13 @@ bool is_mesh_file(const std::string& name, bool include_lods) {
     return true;
 }
 
-void collect(const std::string& dir, bool include_lods, std::vector<std::string>& out) {
+/// Mesh files under `dir`, recursively and sorted. Symbolic links are followed, but no directory
+/// is entered twice (`visited`: device and inode), so a link to an ancestor neither repeats the
+/// meshes nor recurses without end (two such links made the walk exponential: a hang).
+void collect(const std::string& dir, bool include_lods, std::vector<std::string>& out,
+             std::set<std::pair<dev_t, ino_t>>& visited) {
+    struct stat st{};
+    if (stat(dir.c_str(), &st) != 0 || !visited.insert({st.st_dev, st.st_ino}).second) return;
     DIR* d = opendir(dir.c_str());
     if (!d) return;
     std::vector<std::string> names;
@@ -248,7 +255,7 @@ void collect(const std::string& dir, bool include_lods, std::vector<std::string>
     std::sort(names.begin(), names.end());
     for (const auto& n : names) {
         const std::string p = dir + "/" + n;
-        if (is_dir(p)) collect(p, include_lods, out);
+        if (is_dir(p)) collect(p, include_lods, out, visited);
         else if (is_mesh_file(n, include_lods)) out.push_back(p);
     }
 }
@@ -368,7 +375,8 @@ int main(int argc, char** argv) {
             while (root.size() > 1 && root.back() == '/') root.pop_back();
             if (is_dir(root)) {
                 std::vector<std::string> files;
-                collect(root, o.include_lods, files);
+                std::set<std::pair<dev_t, ino_t>> visited;
+                collect(root, o.include_lods, files, visited);
                 if (files.empty()) std::fprintf(stderr, "render_orbits: warning: no mesh files under %s\n", root.c_str());
                 for (auto& f : files) items.push_back({f, mesh_id(root, f)});
             } else {
@@ -481,6 +489,8 @@ int main(int argc, char** argv) {
         meta << "],\n  \"distance\": " << o.distance << ",\n  \"fov\": " << o.fov << ",\n  \"supersample\": " << renderer.supersample() << ",\n  \"meshes\": " << (items.size() - failed.size()) << ",\n  \"failed\": "
              << failed.size() << ",\n  \"images\": " << images << ",\n  \"backend\": \"" << ci.backend
              << "\",\n  \"gl_renderer\": \"" << ci.gl_renderer << "\"\n}\n";
+        meta.close();
+        if (!meta) throw orbit::RenderError("cannot write " + o.out + "/dataset.json");
         if (!failed.empty()) {
             std::fprintf(stderr, "render_orbits: %zu of %zu meshes failed:\n", failed.size(), items.size());
             for (const auto& f : failed) std::fprintf(stderr, "  %s\n", f.c_str());
