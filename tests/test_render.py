@@ -756,3 +756,53 @@ def test_backface_culling_leaves_closed_meshes_unchanged(renderer):
     assert coverage(front) > 50 and coverage(back) == 0
     for m in refs + [quad]:
         renderer.unload(m)
+
+
+_TEXTURE_GROWTH_OOM = """
+import resource, sys
+import numpy as np
+from orbitnet import meshes
+from orbitnet.render import Renderer, RenderError
+
+r = Renderer(size=16, texture_size=2048)  # 8 layers of 2048x2048 with mipmaps: 178 MB
+cube = meshes.cube()
+uv = np.random.default_rng(0).random((len(cube.vertices), 2)).astype(np.float32)
+tex = np.zeros((4, 4, 4), np.uint8)
+tex[..., 0] = tex[..., 3] = 255
+first = r.add_mesh(cube.vertices, cube.faces, uvs=uv, texture=tex)
+views = dict(azimuths=[30.0], elevations=[20])
+ref = r.render_orbits([first], **views)
+with open("/proc/self/statm") as f:
+    vm = int(f.read().split()[0]) * resource.getpagesize()
+# Room for the 8-layer array but not for the 16 layers it must grow to.
+resource.setrlimit(resource.RLIMIT_AS, (vm + (300 << 20), resource.RLIM_INFINITY))
+error = None
+for _ in range(16):
+    try:
+        r.add_mesh(cube.vertices, cube.faces, uvs=uv, texture=tex)
+    except RenderError as e:
+        error = str(e)
+        break
+resource.setrlimit(resource.RLIMIT_AS, (resource.RLIM_INFINITY, resource.RLIM_INFINITY))
+print(error)
+print(np.array_equal(r.render_orbits([first], **views), ref))
+again = r.add_mesh(cube.vertices, cube.faces, uvs=uv, texture=tex)
+print(np.array_equal(r.render_orbits([again], **views), ref))
+"""
+
+
+def test_a_failed_texture_growth_keeps_the_resident_textures():
+    # The texture array was replaced even when GL could not allocate the larger one
+    # (GL_OUT_OF_MEMORY): the resident meshes lost their textures (rendered 236 levels off) and
+    # every later textured mesh failed with GL_INVALID_VALUE. Run in a process of its own: it
+    # lowers its address-space limit to make the allocation fail.
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", _TEXTURE_GROWTH_OOM], capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+    error, kept, usable = run.stdout.split("\n")[:3]
+    if error == "None":
+        pytest.skip("the texture array grew within the address-space limit")
+    assert "texture array growth" in error
+    assert kept == "True" and usable == "True", run.stdout

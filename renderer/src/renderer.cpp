@@ -368,12 +368,26 @@ struct Renderer::Impl {
         gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, ibo);
     }
 
+    /// After allocating the storage of `fresh` (a buffer or texture that is to replace an old one):
+    /// on failure (GL_OUT_OF_MEMORY) delete it and throw, so that the old one and every mesh in it
+    /// stay as they were. Replacing anyway lost the resident meshes' data, and the capacity the
+    /// allocators were then given did not exist.
+    void check_storage(GLuint fresh, bool texture, const char* what) {
+        const GLenum e = gl.GetError();
+        if (e == GL_NO_ERROR) return;
+        if (texture) gl.DeleteTextures(1, &fresh);
+        else gl.DeleteBuffers(1, &fresh);
+        throw RenderError(detail::format("OpenGL error 0x", std::hex, e, std::dec, " during ", what,
+                                         "; the resident meshes are kept"));
+    }
+
     /// Replace `buffer` by one of `new_bytes`, keeping the first `old_bytes`.
     void grow_buffer(GLuint& buffer, size_t old_bytes, size_t new_bytes) {
         GLuint fresh = 0;
         gl.GenBuffers(1, &fresh);
         gl.BindBuffer(GL_COPY_WRITE_BUFFER, fresh);
         gl.BufferData(GL_COPY_WRITE_BUFFER, GLsizeiptr(new_bytes), nullptr, GL_DYNAMIC_DRAW);
+        check_storage(fresh, false, "buffer growth");
         if (buffer && old_bytes) {
             gl.BindBuffer(GL_COPY_READ_BUFFER, buffer);
             gl.CopyBufferSubData(GL_COPY_READ_BUFFER, GL_COPY_WRITE_BUFFER, 0, 0, GLsizeiptr(old_bytes));
@@ -426,6 +440,7 @@ struct Renderer::Impl {
         gl.BindTexture(GL_TEXTURE_2D_ARRAY, fresh);
         gl.TexStorage3D(GL_TEXTURE_2D_ARRAY, texture_levels, GL_RGBA8, texture_size, texture_size,
                         GLsizei(new_cap));
+        check_storage(fresh, true, "texture array growth");
         gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
         gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
         gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_REPEAT);
