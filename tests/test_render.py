@@ -806,3 +806,44 @@ def test_a_failed_texture_growth_keeps_the_resident_textures():
         pytest.skip("the texture array grew within the address-space limit")
     assert "texture array growth" in error
     assert kept == "True" and usable == "True", run.stdout
+
+
+_FRAMEBUFFER_OOM = """
+import resource
+import numpy as np
+from orbitnet import meshes
+from orbitnet.render import Renderer, RenderError
+
+r = Renderer(size=64)
+car = r.add(meshes.procedural_car(0))
+views = dict(azimuths=[0.0, 90.0], elevations=[20])
+ref = r.render_orbits([car], **views)
+out = np.empty((1, 1, 1024, 64, 64, 4), np.uint8)
+with open("/proc/self/statm") as f:
+    vm = int(f.read().split()[0]) * resource.getpagesize()
+# 1024 layers of 128x128 colour and depth (134 MB) do not fit in 60 MB more address space.
+resource.setrlimit(resource.RLIMIT_AS, (vm + (60 << 20), resource.RLIM_INFINITY))
+try:
+    r.render_orbits([car], azimuths=1024, elevations=[20], out=out)
+    print(None)
+except RenderError as e:
+    print(e)
+resource.setrlimit(resource.RLIMIT_AS, (resource.RLIM_INFINITY, resource.RLIM_INFINITY))
+print(np.array_equal(r.render_orbits([car], **views), ref))
+"""
+
+
+def test_a_failed_framebuffer_allocation_leaves_the_renderer_usable():
+    # A pass whose framebuffers GL could not allocate had already deleted the old ones but kept
+    # their layer count, and left GL_OUT_OF_MEMORY set: every later render failed with
+    # "OpenGL error 0x505 during orbit rendering". In a process of its own (it lowers RLIMIT_AS).
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", _FRAMEBUFFER_OOM], capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+    error, usable = run.stdout.split("\n")[:2]
+    if error == "None":
+        pytest.skip("the framebuffers were allocated within the address-space limit")
+    assert "framebuffer" in error
+    assert usable == "True", run.stdout

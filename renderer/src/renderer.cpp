@@ -485,6 +485,7 @@ struct Renderer::Impl {
             gl.TexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT24, tile, tile, layers);
             gl.FramebufferTexture(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, l.depth, 0);
         }
+        check_gl("framebuffer allocation");  // GL_OUT_OF_MEMORY before it shows as incompleteness
         const GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
         ORBIT_CHECK(status == GL_FRAMEBUFFER_COMPLETE, "layered framebuffer of ", layers, " x ", tile, "x",
                     tile, " is incomplete (status 0x", std::hex, status, ")");
@@ -499,13 +500,22 @@ struct Renderer::Impl {
     }
 
     /// Make room for `views` layers (framebuffer_layers(views)).
+    /// A failed allocation (GL_OUT_OF_MEMORY) has already freed the old layers: it leaves none, so
+    /// the next call allocates again, and no GL error behind. (It used to leave allocated_views at
+    /// the old count over deleted textures, and the error flag set: every later render failed.)
     void ensure_framebuffer(int views) {
         if (views <= allocated_views) return;
         const int layers = framebuffer_layers(size_t(views));
-        allocate_layers(drawn, size * supersample, layers, true);
-        if (supersample > 1) allocate_layers(output, size, layers, false);
+        allocated_views = 0;
+        try {
+            allocate_layers(drawn, size * supersample, layers, true);
+            if (supersample > 1) allocate_layers(output, size, layers, false);
+        } catch (...) {
+            while (gl.GetError() != GL_NO_ERROR) {
+            }
+            throw;
+        }
         allocated_views = layers;
-        check_gl("framebuffer allocation");
     }
 
     /// Clear layers [0, n) of a target (only those, when GL 4.4 allows).
