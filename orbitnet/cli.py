@@ -308,6 +308,8 @@ def _cmd_train(args) -> int:
             source = f"live rendering of {cfg.meshes or 'the built-in procedural cars'}"
         if cfg.shape_jitter and not cfg.dataset:
             source += f", proportions jittered by up to {cfg.shape_jitter:.0%}"
+        if cfg.color_shuffle and not cfg.dataset:
+            source += f", colours shuffled in {cfg.color_shuffle:.0%} of pairs"
         views = mcfg.decode_views or mcfg.K
         print(f"orbitnet train: {source}; {trainer.dist.world_size} process(es) on "
               f"{trainer.device}; network {list(mcfg.conv_widths)} decoding {views} of "
@@ -340,7 +342,7 @@ def _cmd_train(args) -> int:
 _TRAIN_FIELDS = {"steps", "batch_size", "preset", "lr", "stage", "stage2_start", "meshes",
                  "dataset", "backgrounds", "real", "elevations", "workers", "seed", "log_every",
                  "sample_every", "checkpoint_every", "keep_checkpoints", "out", "device", "pair_loss",
-                 "anchor_weight", "procedural", "mesh_share", "shape_jitter", "val_meshes", "val_every",
+                 "anchor_weight", "procedural", "mesh_share", "shape_jitter", "color_shuffle", "val_meshes", "val_every",
                  "val_views"}
 
 
@@ -420,6 +422,10 @@ def _add_train_parser(sub) -> None:
                    help="shape augmentation: scale each pair's object along its length, width and "
                         "height by factors from [1-J, 1], divided by the largest, so its "
                         "proportions change (default: 0, off; may change on --resume)")
+    g.add_argument("--color-shuffle", dest="color_shuffle", type=float, metavar="P",
+                   help="colour augmentation: the probability that a pair's object has its RGB "
+                        "channels put in another order, keeping its livery's pattern and shading "
+                        "(default: 0, off; may change on --resume)")
     g.add_argument("--workers", type=_non_negative_int, metavar="W",
                    help=f"DataLoader worker processes per rank (default: {d['workers']})")
     g = p.add_argument_group("training")

@@ -428,6 +428,11 @@ class LiveOrbitData(_PairStream):
         test objects are unscaled). The same for both inputs and their targets, applied before
         the turntable turn, so the azimuths stay exact. Stretches a few real cars into many
         proportions; 0 (default) leaves them as they are and draws nothing from the stream's RNG.
+    color_shuffle : float
+        Colour augmentation in [0, 1]: the probability that a pair's object has its RGB
+        channels put in another order (one of the five others, drawn uniformly), the same for
+        both inputs and their targets, so a livery's pattern and shading stay and its colours
+        change. 0 (default) draws nothing from the stream's RNG.
     seed, rank, world_size : int
         The stream is a function of these only.
     backend, device, supersample :
@@ -443,14 +448,15 @@ class LiveOrbitData(_PairStream):
                  meshes=None, procedural: int | None = None, mesh_share: float = 0.5, elevations: Sequence[float] = PAPER_ELEVATIONS,
                  continuous: bool = True, backgrounds: str | os.PathLike | None = None,
                  background_prob: float = 1.0, lighting_jitter: float = 0.5, color_jitter: float = 0.15,
-                 shape_jitter: float = 0.0, seed: int = 0, rank: int = 0, world_size: int = 1, backend: str = "auto",
+                 shape_jitter: float = 0.0, color_shuffle: float = 0.0, seed: int = 0, rank: int = 0, world_size: int = 1, backend: str = "auto",
                  device: int | None = None, supersample: int = 2, cache: int = 512,
                  up: str = "auto", forward: str = "auto"):
         super().__init__(batch_size, K, steps_per_batch, seed, rank, world_size)
         if not isinstance(size, (int, np.integer)) or size < 8:
             raise ValueError(f"size must be an integer >= 8, got {size!r}")
         self.elevations = np.asarray(as_elevations(elevations), dtype=np.float64)
-        for name, v in (("background_prob", background_prob), ("lighting_jitter", lighting_jitter)):
+        for name, v in (("background_prob", background_prob), ("lighting_jitter", lighting_jitter),
+                        ("color_shuffle", color_shuffle)):
             if not 0.0 <= v <= 1.0:
                 raise ValueError(f"{name} must be within [0, 1], got {v}")
         for name, v in (("color_jitter", color_jitter), ("shape_jitter", shape_jitter)):
@@ -487,7 +493,7 @@ class LiveOrbitData(_PairStream):
         self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
         self.background_prob = float(background_prob)
         self.lighting_jitter, self.color_jitter = float(lighting_jitter), float(color_jitter)
-        self.shape_jitter = float(shape_jitter)
+        self.shape_jitter, self.color_shuffle = float(shape_jitter), float(color_shuffle)
         self.backend, self.device, self.supersample = backend, device, supersample
         self.cache_size, self.up, self.forward = int(cache), up, forward
         self._renderer = None
@@ -558,6 +564,8 @@ class LiveOrbitData(_PairStream):
         if self.backgrounds is not None:
             bg = self.backgrounds.crops(2 * B, self.size, rng)
             bg *= (rng.random(2 * B) < self.background_prob)[:, None, None, None]
+        if self.color_shuffle > 0:  # drawn last: the rest of the batch is as without it
+            views = shuffle_channels(views, rng, self.color_shuffle)
         x = composite_batch(views[:, 0], bg, gains)  # (2B, 3, H, W): inputs only on backgrounds
         targets = composite_batch(views[:, 1:], 0.0, None if gains is None else gains[:, None])  # on black
         theta1, theta2 = theta[0] % 360.0, theta[1] % 360.0
@@ -569,6 +577,37 @@ class LiveOrbitData(_PairStream):
             elevation=torch.from_numpy(elevation.astype(np.float32)),
             pose_diff=torch.from_numpy((((theta2 - theta1) % 360.0) / (360.0 / K)).astype(np.float32)),
             has_target=torch.ones(B, dtype=torch.bool))
+
+
+#: The five channel orders other than RGB, for :func:`shuffle_channels`.
+_OTHER_ORDERS = np.array([(0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)])
+
+
+def shuffle_channels(views: np.ndarray, rng: np.random.Generator, p: float) -> np.ndarray:
+    """Colour augmentation of a live batch: RGB channels of some pairs' objects reordered.
+
+    Parameters
+    ----------
+    views : uint8 (2B, ..., 4)
+        Objects ``b`` and ``B + b`` are the two inputs of pair ``b`` (with their targets).
+    rng : numpy Generator
+        The batch's stream.
+    p : float
+        Probability that a pair gets one of the five other channel orders.
+
+    Returns
+    -------
+    uint8, the shape of ``views``; alpha unchanged.
+    """
+    B = views.shape[0] // 2
+    order = np.tile(np.arange(3), (B, 1))  # (B, 3)
+    picked = rng.random(B) < p
+    order[picked] = _OTHER_ORDERS[rng.integers(len(_OTHER_ORDERS), size=int(picked.sum()))]
+    order = np.concatenate([order, order])  # (2B, 3): both inputs of a pair alike
+    index = order.reshape((2 * B,) + (1,) * (views.ndim - 2) + (3,))
+    out = views.copy()
+    out[..., :3] = np.take_along_axis(views[..., :3], index, axis=-1)
+    return out
 
 
 class StaticOrbitData(_PairStream):

@@ -89,7 +89,8 @@ METRIC_COLUMNS = ("step", "stage", "lr", "total", "recon", "radius", "pair", "an
 VALIDATION_COLUMNS = ("step", "pairs", "accuracy_36", "within_5", "within_30", "median_error", "opposite")
 #: Fields of a :class:`TrainConfig` that ``--resume`` may change; the others are the run's.
 RESUME_OVERRIDABLE = frozenset({
-    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers", "shape_jitter", "lr",
+    "steps", "stage", "stage2_start", "real", "meshes", "dataset", "backgrounds", "workers", "shape_jitter",
+    "color_shuffle", "lr",
     "val_meshes", "val_every", "val_views",
     "log_every", "sample_every", "checkpoint_every", "keep_checkpoints", "device", "progress",
     "tensorboard", "plots"})
@@ -172,6 +173,10 @@ class TrainConfig:
         object's length, width and height drawn from [1 - shape_jitter, 1] and divided by
         the largest (see
         :class:`orbitnet.data.LiveOrbitData`); 0 turns it off. May change on ``--resume``.
+    color_shuffle : float
+        Live rendering's colour augmentation in [0, 1]: the probability that a pair's object has
+        its RGB channels reordered (:func:`orbitnet.data.shuffle_channels`); 0 turns it off.
+        May change on ``--resume``.
     val_meshes : str or None
         Folder of held-out meshes for validation during training: every ``val_every`` steps
         and at the end, relative pose over pairs of ``val_views`` test views per mesh and
@@ -213,6 +218,7 @@ class TrainConfig:
     procedural: Optional[int] = None
     mesh_share: float = 0.5
     shape_jitter: float = 0.0
+    color_shuffle: float = 0.0
     val_meshes: Optional[str] = None
     val_every: int = 1000
     val_views: int = 12
@@ -256,6 +262,9 @@ class TrainConfig:
         if isinstance(self.shape_jitter, bool) or not isinstance(self.shape_jitter, (int, float)) \
                 or not 0.0 <= self.shape_jitter < 1.0:
             raise ValueError(f"shape_jitter must be within [0, 1), got {self.shape_jitter!r}")
+        if isinstance(self.color_shuffle, bool) or not isinstance(self.color_shuffle, (int, float)) \
+                or not 0.0 <= self.color_shuffle <= 1.0:
+            raise ValueError(f"color_shuffle must be within [0, 1], got {self.color_shuffle!r}")
         if self.pair_loss not in ("circle", "paper"):
             raise ValueError(f"pair_loss must be 'circle' or 'paper', got {self.pair_loss!r}")
         if self.preset not in ("auto", "paper", "cpu"):
@@ -281,6 +290,8 @@ class TrainConfig:
                              "the step to switch at (--stage2-start STEP)")
         if self.dataset is not None and self.shape_jitter > 0:
             raise ValueError("shape_jitter applies to live rendering, but a static dataset was given")
+        if self.dataset is not None and self.color_shuffle > 0:
+            raise ValueError("color_shuffle applies to live rendering, but a static dataset was given")
         if self.dataset is not None and self.meshes is not None:
             raise ValueError("meshes applies to live rendering, but a static dataset was given "
                              "(--meshes and --dataset exclude each other)")
@@ -475,6 +486,7 @@ def make_data(config: TrainConfig, model_config: OrbitNetConfig,
         return source
     return data.LiveOrbitData(meshes=config.meshes, procedural=config.procedural,
                               mesh_share=config.mesh_share, shape_jitter=config.shape_jitter,
+                              color_shuffle=config.color_shuffle,
                               elevations=config.elevations, size=model_config.image_size, **common)
 
 

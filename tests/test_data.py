@@ -74,6 +74,43 @@ def test_shape_jitter_stretches_an_object_the_same_way_on_both_sides_of_a_pair()
     assert float(ratio.max() - ratio.min()) > 0.02
 
 
+def test_color_shuffle_reorders_the_channels_of_whole_pairs_and_nothing_else():
+    # Drawn after everything else: the same batch with and without it but for channel order.
+    common = dict(batch_size=6, K=12, steps_per_batch=4, size=32, procedural=3, seed=3, color_jitter=0.0)
+    plain = LiveOrbitData(**common).make_batch(2)
+    shuffled = LiveOrbitData(**common, color_shuffle=1.0).make_batch(2)
+    for name in ("theta1", "theta2", "elevation", "steps"):
+        assert torch.equal(getattr(shuffled, name), getattr(plain, name))
+    # Targets are on black: each pixel holds the same three values, in another order.
+    for t_plain, t_shuffled in ((plain.target1, shuffled.target1), (plain.target2, shuffled.target2)):
+        assert torch.equal(t_plain.sort(dim=2).values, t_shuffled.sort(dim=2).values)
+    orders = []
+    for i in range(6):
+        # One order per pair: the channel of plain that each shuffled channel came from.
+        order = [next(c for c in range(3) if torch.equal(shuffled.target1[i, :, k], plain.target1[i, :, c]))
+                 for k in range(3)]
+        assert order != [0, 1, 2]  # probability 1: always another order
+        for k, c in enumerate(order):
+            assert torch.equal(shuffled.target2[i, :, k], plain.target2[i, :, c])  # the pair's other side
+        orders.append(tuple(order))
+    assert len(set(orders)) > 1
+
+
+def test_shuffle_channels_keeps_alpha_and_draws_per_pair():
+    from orbitnet.data import shuffle_channels
+
+    views = np.zeros((8, 2, 3, 3, 4), np.uint8)
+    views[..., :3] = (10, 20, 30)
+    views[..., 3] = 200
+    out = shuffle_channels(views, np.random.default_rng(0), 0.0)
+    assert np.array_equal(out, views)
+    out = shuffle_channels(views, np.random.default_rng(0), 1.0)
+    assert np.array_equal(out[..., 3], views[..., 3]) and out.dtype == np.uint8
+    assert np.array_equal(np.sort(out[..., :3], axis=-1), views[..., :3])
+    assert np.array_equal(out[:4], out[4:])  # objects b and B + b: the two sides of pair b
+    assert not np.any(np.all(out[:, 0, 0, 0, :3] == (10, 20, 30), axis=-1))
+
+
 def test_inputs_have_backgrounds_and_targets_do_not(live):
     b = live.make_batch(1)
     corner_x = b.x1[:, :, :3, :3]
@@ -166,6 +203,7 @@ def test_bad_meshes_are_skipped_with_a_warning(tmp_path):
     ({"lighting_jitter": 2}, r"lighting_jitter must be within \[0, 1\]"),
     ({"shape_jitter": 1.0}, r"shape_jitter must be within \[0, 1\), got 1.0"),
     ({"shape_jitter": -0.1}, r"shape_jitter must be within \[0, 1\)"),
+    ({"color_shuffle": 1.5}, r"color_shuffle must be within \[0, 1\], got 1.5"),
     ({"rank": 2, "world_size": 2}, r"rank must be within \[0, world_size=2\)"),
     ({"meshes": "/nonexistent/meshes"}, "meshes: /nonexistent/meshes is not a directory"),
     ({"backgrounds": "/nonexistent/photos"}, "backgrounds: /nonexistent/photos is not a directory"),

@@ -256,10 +256,12 @@ def test_resume_refuses_to_change_the_run(tmp_path):
     with pytest.raises(ValueError, match="batch_size is 4 in the run being resumed"):
         Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), batch_size=8)
     # Data augmentation may change (it is not part of the model or its state).
-    assert Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), steps=3,
-                                   shape_jitter=0.3).config.shape_jitter == 0.3
+    resumed = Trainer.from_checkpoint(tmp_path, data=TinyOrbitData(batch_size=B), steps=3,
+                                      shape_jitter=0.3, color_shuffle=0.5)
+    assert resumed.config.shape_jitter == 0.3 and resumed.config.color_shuffle == 0.5
+    (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match="no checkpoint"):
-        Trainer.from_checkpoint(tmp_path / "plots")
+        Trainer.from_checkpoint(tmp_path / "empty")
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="not a readable checkpoint"):
         Trainer.from_checkpoint(tmp_path / "junk.pt")
@@ -510,6 +512,7 @@ def test_a_data_error_in_a_worker_ends_the_command_with_one_line(tmp_path):
     (dict(procedural=0), "procedural is 0 and no meshes were given"),
     (dict(mesh_share=1.0), r"mesh_share must be within \(0, 1\)"),
     (dict(shape_jitter=1.0), r"shape_jitter must be within \[0, 1\), got 1.0"),
+    (dict(color_shuffle=-0.5), r"color_shuffle must be within \[0, 1\], got -0.5"),
 ])
 def test_bad_config(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -532,6 +535,8 @@ def test_bad_config_combinations(tmp_path):
         TrainConfig.from_dict({"stepz": 3})
     with pytest.raises(ValueError, match="shape_jitter applies to live rendering"):
         TrainConfig(dataset=os.fspath(tmp_path), shape_jitter=0.2)
+    with pytest.raises(ValueError, match="color_shuffle applies to live rendering"):
+        TrainConfig(dataset=os.fspath(tmp_path), color_shuffle=0.2)
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a machine without CUDA")
