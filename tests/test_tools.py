@@ -278,3 +278,20 @@ def test_orbitnet_data_torcs_from_a_deb(tmp_path):
     assert "1 TORCS cars" in res.stdout and (dest / "toy" / "toy.acc").is_file()
     res = run(BIN / "orbitnet", "data", "torcs", dest, "--deb", tmp_path / "nope.deb")
     assert res.returncode == 1 and "nope.deb: no such file" in res.stderr
+
+
+def test_render_orbits_numbers_inputs_of_the_same_name(tmp_path):
+    # a/car.ply and b/car.ply were both 'car': the second overwrote the first's images.
+    for d, seed in (("a", 1), ("b", 2)):
+        (tmp_path / d).mkdir()
+        meshes.procedural_car(seed).save_ply(tmp_path / d / "car.ply")
+    out = tmp_path / "out"
+    res = run(BIN / "render_orbits", "-q", "--size", "16", "--azimuths", "2", "--elevations", "0", "-o", out,
+              tmp_path / "a" / "car.ply", tmp_path / "b" / "car.ply")
+    assert res.returncode == 0, res.stderr
+    assert "are both named 'car': the second is written as 'car-2'" in res.stderr
+    index = StaticOrbitIndex(out)
+    assert index.meshes == ["car", "car-2"]
+    a, b = index.load_orbit("car", 0.0), index.load_orbit("car-2", 0.0)
+    assert not np.array_equal(a, b)  # two different cars, both kept
+    assert json.loads((out / "dataset.json").read_text())["images"] == 4

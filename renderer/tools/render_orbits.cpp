@@ -15,6 +15,7 @@
 #include <fstream>
 #include <set>
 #include <iomanip>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -382,6 +383,20 @@ int main(int argc, char** argv) {
             } else {
                 const auto slash = root.find_last_of('/');  // a file given directly: its name
                 items.push_back({root, mesh_id(slash == std::string::npos ? "" : root.substr(0, slash), root)});
+            }
+        }
+        // Inputs of the same name (a/car.obj and b/car.obj) would write over each other's images
+        // and share one label: the later ones are numbered, and said so.
+        {
+            std::map<std::string, std::string> first;  // id -> the input that has it
+            for (auto& it : items) {
+                if (first.emplace(it.id, it.path).second) continue;
+                std::string id;
+                for (int n = 2; first.count(id = it.id + "-" + std::to_string(n)); ++n) {}
+                std::fprintf(stderr, "render_orbits: warning: %s and %s are both named '%s': the second is "
+                             "written as '%s'\n", first[it.id].c_str(), it.path.c_str(), it.id.c_str(), id.c_str());
+                first.emplace(id, it.path);
+                it.id = id;
             }
         }
         if (items.empty()) {  // every input was an empty folder: there is nothing to write
