@@ -520,7 +520,7 @@ ORBIT_PLOT_THUMBNAILS = 72  # with more test views, the latent-pose plot draws p
 
 
 def _compare_inputs(paths: list[str]) -> list[Path]:
-    """The test views of ``orbitnet compare``: files as given, folders as their image files, sorted."""
+    """The test views of ``compare`` and ``pose``: files as given, folders as their image files, sorted."""
     from .data import IMAGE_SUFFIXES
 
     out: list[Path] = []
@@ -540,9 +540,14 @@ def _compare_inputs(paths: list[str]) -> list[Path]:
     return out
 
 
-def _natural_key(path: Path) -> list:
-    """Sort key, case-insensitive, with numbers in numeric order: a5.png, a30.png, A30b.png, a120.png."""
-    return [(0, int(t), "") if t.isdigit() else (1, 0, t.lower()) for t in re.split(r"(\d+)", path.name) if t]
+def _natural_key(path: Path) -> tuple:
+    """Sort key, case-insensitive, with numbers in numeric order: a5.png, a30.png, A30b.png, a120.png.
+
+    ``re.split`` with a group puts the digit runs at the odd places; the name itself breaks ties
+    (``A.png`` and ``a.png``), so the order never depends on the folder's listing.
+    """
+    parts = re.split(r"(\d+)", path.name)
+    return tuple((0, int(t), "") if i % 2 else (1, 0, t.lower()) for i, t in enumerate(parts) if t), path.name
 
 
 def _azimuth(reference: float, difference: float) -> float:
@@ -561,7 +566,7 @@ def _cmd_compare(args) -> int:
     est = _load_estimator(args)
     if est is None:
         return 1
-    if len(tests) == 1:
+    if len(args.b) == 1 and not Path(args.b[0]).is_dir():  # one file: the pair's full report
         return _compare_two(args, est, tests[0])
     return _compare_many(args, est, tests)
 
@@ -569,6 +574,8 @@ def _cmd_compare(args) -> int:
 def _check_table_outputs(args) -> None:
     """Refuse unwritable --plot / --csv paths of ``compare`` and ``pose`` before the model loads."""
     if args.plot:
+        if Path(args.plot).is_dir():
+            raise ValueError(f"--plot {args.plot}: is a folder; give the PNG file to write")
         _check_writable("--plot", args.plot, Path(args.plot).parent)
     if args.csv:
         if Path(args.csv).is_dir():
@@ -634,11 +641,14 @@ class _Column(NamedTuple):
     csv: str  # CSV column name
     value: Callable  # (OrbitComparison, i) -> degrees
     digits: int
-    signed: bool = False
+    signed: bool = False  # a difference in (-180, 180] (else an angle in [0, 180] or [0, 360))
+
+    def number(self, c, i: int, digits: int) -> float:
+        """The value rounded to ``digits``, wrapped again: 359.999 rounds to 0.00, not 360.00."""
+        return _rounded(float(self.value(c, i)), digits, self.signed)
 
     def text(self, c, i: int) -> str:
-        v = float(self.value(c, i))
-        return _signed(v, self.digits) if self.signed else f"{round(v, self.digits) + 0.0:.{self.digits}f}"
+        return f"{self.number(c, i, self.digits):{'+' if self.signed else ''}.{self.digits}f}"
 
 
 def _difference_columns(reference: Optional[float]) -> list:
@@ -679,10 +689,21 @@ def _view_table(args, est, tests: list[Path], ref_view, ref_orbit, label: str, c
     for line in title:
         print(line)
     print(f"  {label:<{width}}" + "".join(f" {col.header:>{max(8, len(col.header))}}" for col in columns))
-    results, poses, thumbs, flat = [], [ref_orbit[:, 0]], [ref_view], 0
+    results, poses, thumbs, flat, skipped = [], [ref_orbit[:, 0]], [ref_view], 0, []
     for start in range(0, len(tests), COMPARE_CHUNK):
-        chunk = tests[start:start + COMPARE_CHUNK]
-        x, _ = est.prepare(chunk)  # (n, 3, S, S)
+        chunk, names_chunk, images = [], [], []
+        for path, name in zip(tests[start:start + COMPARE_CHUNK], names[start:start + COMPARE_CHUNK]):
+            try:  # one image at a time: a file that cannot be read costs its row, not the run
+                images.append(est.prepare(path)[0])  # (1, 3, S, S)
+            except (ValueError, OSError) as e:
+                print(f"orbitnet: warning: {e}: skipped", file=sys.stderr)
+                skipped.append(path)
+                continue
+            chunk.append(path)
+            names_chunk.append(name)
+        if not chunk:
+            continue
+        x = torch.cat(images)  # (n, 3, S, S)
         X = est.orbits(x)  # (n, K, 2)
         c = compare_orbits(ref_orbit, X, est.K)
         poses.append(X[:, 0])
@@ -693,23 +714,32 @@ def _view_table(args, est, tests: list[Path], ref_view, ref_orbit, label: str, c
             undetermined = float(c.amplitude[i]) <= 1e-6
             flat += undetermined
             row = "".join(f" {col.text(c, i):>{max(8, len(col.header))}}" for col in columns)
-            print(f"  {_clip(names[start + i], width):<{width}}{row}" + (" ?" if undetermined else ""), flush=True)
+            print(f"  {_clip(names_chunk[i], width):<{width}}{row}" + (" ?" if undetermined else ""), flush=True)
     if flat:
         print(f"orbitnet: warning: {flat} of {len(tests)} views (marked ?) have a flat orbit metric "
               f"(a latent pose near 0): their direction is undetermined", file=sys.stderr)
-    if args.csv:
+    if args.csv and results:
         print(f"table -> {_write_table_csv(args.csv, results, columns)}")
-    if args.plot:
+    if args.plot and results:
         from .plots import plot_orbit
 
         images = torch.cat(thumbs) if len(tests) <= ORBIT_PLOT_THUMBNAILS else None  # (1 + N, 3, S, S)
         print(f"latent poses -> {plot_orbit(args.plot, torch.cat(poses).numpy(), images, K=est.K, title=plot_title)}")
+    if skipped:
+        print(f"orbitnet: error: {len(skipped)} of {len(tests)} images could not be read (warned above)",
+              file=sys.stderr)
+        return 1
     return 0
 
 
-def _signed(value, digits: int) -> str:
-    """A signed angle with ``digits`` decimals; a hair below 0 prints as +0.00, not -0.00."""
-    return f"{round(float(value), digits) + 0.0:+.{digits}f}"
+def _rounded(value: float, digits: int, signed: bool) -> float:
+    """``value`` rounded, then put back in (-180, 180] (signed) or below 360; never -0.0."""
+    v = round(value, digits)
+    if signed and v <= -180.0:
+        v += 360.0
+    elif not signed and v >= 360.0:
+        v -= 360.0
+    return v + 0.0
 
 
 def _clip(text: str, width: int) -> str:
@@ -722,14 +752,18 @@ def _write_table_csv(path: str, results, columns: list) -> str:
     import csv
 
     target = Path(path)
-    tmp = target.with_name(f".{target.name}.tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["image", *(col.csv for col in columns), "amplitude"])
-        for image, c, i in results:
-            w.writerow([str(image), *(f"{round(float(col.value(c, i)), 4) + 0.0:.4f}" for col in columns),
-                        f"{float(c.amplitude[i]):.6g}"])
-    os.replace(tmp, target)
+    target.parent.mkdir(parents=True, exist_ok=True)  # as --plot does
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["image", *(col.csv for col in columns), "amplitude"])
+            for image, c, i in results:
+                w.writerow([str(image), *(f"{col.number(c, i, 4):.4f}" for col in columns),
+                            f"{float(c.amplitude[i]):.6g}"])
+        os.replace(tmp, target)
+    finally:
+        tmp.unlink(missing_ok=True)
     return str(target)
 
 
@@ -851,7 +885,8 @@ def _add_pose_parsers(sub) -> None:
                            "Generate the orbits of views of a car and compare them with the orbit "
                            "metric: prints theta_B - theta_A in degrees (counter-clockwise seen from "
                            "above), as the paper's bin estimate and two sub-bin estimates. With several "
-                           "test views (files, or folders of images), one row each, all against A.", 80),
+                           "test views, or a folder of images, a table of one row each, all against A; "
+                           "an image that cannot be read is then skipped with a warning (exit status 1).", 80),
                        epilog="examples:\n"
                               "  orbitnet compare a.png b.png --plot curve.png     one pair, with M(delta)\n"
                               "  orbitnet compare front.png turntable/ --reference-azimuth 0 --csv poses.csv\n"
@@ -990,6 +1025,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=functools.partial(_print_help, p))  # `orbitnet data` alone: its own help
     dsub = p.add_subparsers(dest="dataset", metavar="DATASET")
     t = dsub.add_parser("torcs", help="extract the 17 TORCS cars of Debian's torcs-data into DIR",
+                        usage="orbitnet data torcs DIR [--deb DEB] [--split [CARS]]",
                         description="Copy the textured TORCS cars (AC3D .acc + SGI .rgb) into DIR/<car>/, "
                                     "from the installed torcs-data, a given .deb, or 'apt-get download'.")
     t.add_argument("dest", metavar="DIR", nargs="?", help="folder to write the cars to (created if missing)")

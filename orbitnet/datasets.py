@@ -27,9 +27,10 @@ capture time of every frame, in seconds, one line per sequence.
 Labels follow the standard procedure (Ozuysal et al., as the paper does): the turntable turns
 at a constant angular velocity, timed by the capture times, so frame ``f``'s angle is
 ``(t_f - t_frontal) * 360 / (t_turn - t_1)`` with ``t_turn`` the time of the frame that ends
-the first full turn. The photographs were not taken at a constant rate, so the frame number
-alone is only an approximation; it is used, as ``(f - frontal) * 360 / frames_per_turn``, with a
-warning, when ``times.txt`` is missing (:attr:`EPFLCars.labels` says which). This project's
+the first full turn (line 5: frame 1 is at 0 degrees of that turn, frame ``turn`` at 360, as the
+published readers take it). The photographs were not taken at a constant rate, so the frame
+number alone is only an approximation; it is used, as ``(f - frontal) * 360 / (turn - 1)``, with
+a warning, when ``times.txt`` is missing (:attr:`EPFLCars.labels` says which). This project's
 azimuth turns counter-clockwise, so ``azimuth = -sense * angle mod 360``. The cars turn more
 than once in most sequences; every frame is kept, its angle taken mod 360. Sequences 1-10 are
 the training split and 11-20 the test split (Ghodrati et al., as the paper).
@@ -152,8 +153,10 @@ def load_crops(samples: Iterable, size: int = 64, crop: bool = True) -> torch.Te
 class EPFLSequence:
     """One turntable sequence of ``tripod-seq.txt`` (frames numbered from 1).
 
-    ``times`` holds the capture time of each frame in seconds (``times.txt``), or is None: the
-    angles then come from the frame numbers.
+    ``frames_per_360`` is the number of the frame that ends the first full turn (frame 1 is at
+    0 degrees of it, that frame at 360). ``times`` holds the capture time of each frame in
+    seconds (``times.txt``), or is None: the angles then come from the frame numbers, as if the
+    frames were taken at a constant rate.
     """
 
     index: int
@@ -166,10 +169,13 @@ class EPFLSequence:
     def turntable_angle(self, frame) -> np.ndarray:
         """The turntable's angle at ``frame`` from the frontal frame, degrees in [0, 360), in its own sense."""
         f = np.asarray(frame, np.float64)
-        if self.times is None:
-            return np.mod((f - self.frontal) * 360.0 / self.frames_per_360, 360.0)
-        t = np.asarray(self.times, np.float64)
+        if self.times is None:  # frames 1 .. frames_per_360 make one turn: that many minus one steps
+            return np.mod((f - self.frontal) * 360.0 / (self.frames_per_360 - 1.0), 360.0)
         i = np.asarray(frame, np.int64) - 1
+        if np.any(i < 0) or np.any(i >= len(self.times)) or not np.array_equal(i + 1, f):
+            raise ValueError(f"EPFL sequence {self.index}: frames are whole numbers within 1..{len(self.times)}, "
+                             f"got {frame}")
+        t = np.asarray(self.times, np.float64)
         turn = t[int(self.frames_per_360) - 1] - t[0]  # seconds of the first full turn
         return np.mod((t[i] - t[self.frontal - 1]) * 360.0 / turn, 360.0)
 
@@ -305,8 +311,11 @@ class EPFLCars:
         frontal = numbers(k + 1, n, "frontal frame per sequence", int)
         sense = numbers(k + 2, n, "rotation sense per sequence", int)
         for i in range(n):
-            if frames[i] < 1 or per360[i] <= 0:
-                fail(lines[1][0], f"sequence {i + 1}: frames and frames per 360 degrees must be positive")
+            if frames[i] < 1:
+                fail(lines[1][0], f"sequence {i + 1}: the number of frames must be positive, got {frames[i]}")
+            if per360[i] < 2:
+                fail(lines[k][0], f"sequence {i + 1}: the frame that ends the first full turn must be 2 or "
+                                  f"later, got {per360[i]:g}")
             if not 1 <= frontal[i] <= frames[i]:
                 fail(lines[k + 1][0], f"sequence {i + 1}: the frontal frame must be within 1..{frames[i]}, "
                                       f"got {frontal[i]}")

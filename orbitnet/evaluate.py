@@ -38,9 +38,9 @@ from typing import Any, Dict, Mapping, Optional, Sequence
 import numpy as np
 import torch
 
-from .pose import METHODS, OrbitComparison, PoseEstimator, compare_orbits, wrap_degrees
+from .pose import METHODS, OrbitComparison, PoseEstimator, compare_orbits, wrap_azimuth, wrap_degrees
 
-__all__ = ["angular_error", "bin_index", "bin_accuracy", "pose_report", "format_reports",
+__all__ = ["angular_error", "bin_index", "render_reference", "bin_accuracy", "pose_report", "format_reports",
            "evaluate_orbits", "evaluate_meshes", "evaluate_dataset", "iter_test_views", "MeshEvaluation",
            "REPORT_KEYS"]
 
@@ -261,7 +261,7 @@ def evaluate_orbits(orbits, azimuths, groups=None, *, reference_orbits=None, ref
             raise ValueError("reference_orbits (R, K, 2), reference_azimuths (R,) and view_reference "
                              "(V,) with indices in [0, R) do not fit together")
         c = compare_orbits(R[vr], X)
-        est = {m: np.mod(ref_az[vr] + d, 360.0) for m, d in _estimates(c).items()}
+        est = {m: wrap_azimuth(ref_az[vr] + d) for m, d in _estimates(c).items()}
         true = np.mod(az, 360.0)
         out["absolute"] = {"reports": {m: pose_report(est[m], true) for m in METHODS},
                            "true": true, **est, "index": np.arange(az.size)}
@@ -531,9 +531,28 @@ def evaluate_meshes(estimator: PoseEstimator, meshes, elevations: Sequence[float
 # The protocol on photographs with known azimuths (EPFL Multi-View Car, PASCAL3D+)
 # --------------------------------------------------------------------------------------------
 
-def _reference_views(renderer, reference, reference_azimuth: float, elevations: np.ndarray,
+def render_reference(renderer, reference=None, reference_azimuth: float = 0.0, elevations=(10.0,),
                      up: str = "auto", forward: str = "auto", lighting=None):
-    """The synthetic reference (default: the built-in reference car) on black, (E, 3, S, S) in [0, 1]."""
+    """The synthetic reference view that absolute pose is gauged against (paper section 3.5).
+
+    Parameters
+    ----------
+    renderer : orbitnet.render.Renderer
+    reference : mesh path, :class:`orbitnet.meshes.Mesh` or None
+        None: the built-in reference car, ``procedural_car(REFERENCE_CAR_SEED)``.
+    reference_azimuth : float
+        Its azimuth, degrees.
+    elevations : sequence of float
+        One view per elevation, degrees.
+    up, forward, lighting :
+        As in :meth:`orbitnet.render.Renderer.load` and ``render_orbits``.
+
+    Returns
+    -------
+    views : Tensor, float32, (E, 3, S, S) in [0, 1], on black
+    name : str
+        The reference's name.
+    """
     from . import meshes as builtin
     from .data import composite_batch
 
@@ -551,7 +570,7 @@ def _reference_views(renderer, reference, reference_azimuth: float, elevations: 
 def _reference_orbits(estimator: PoseEstimator, renderer, reference, reference_azimuth: float,
                       elevations: np.ndarray, up: str, forward: str, lighting=None):
     """Orbits (E, K, 2) of the synthetic reference rendered on black at each elevation."""
-    views, name = _reference_views(renderer, reference, reference_azimuth, elevations, up, forward, lighting)
+    views, name = render_reference(renderer, reference, reference_azimuth, elevations, up, forward, lighting)
     return estimator.orbits(views), name
 
 

@@ -55,7 +55,7 @@ from .data import fit_square, read_image
 from .model import OrbitNet, OrbitNetConfig, rotation
 
 __all__ = ["DEFAULT_MODEL", "ModelNotFoundError", "CheckpointError", "OrbitComparison",
-           "PoseEstimator", "wrap_degrees", "orbit_metric", "directed_comparison",
+           "PoseEstimator", "wrap_degrees", "wrap_azimuth", "orbit_metric", "directed_comparison",
            "orbit_distance", "fit_sinusoid", "parabolic_peak", "compare_orbits",
            "prepare_images", "load_model"]
 
@@ -631,6 +631,7 @@ class PoseEstimator:
         self.background = background
         _background(background)  # validate now, not at the first image
         self.batch_size = int(batch_size)
+        self._references: dict = {}  # elevation -> (view, orbit) of the built-in reference car
 
     @classmethod
     def from_checkpoint(cls, path: Union[str, os.PathLike, None] = None,
@@ -781,15 +782,14 @@ class PoseEstimator:
         elevation = float(elevation)
         if not (math.isfinite(elevation) and -90.0 <= elevation <= 90.0):
             raise ValueError(f"elevation must be within [-90, 90] degrees, got {elevation}")
-        cache = self.__dict__.setdefault("_references", {})
-        if elevation not in cache:
-            from .evaluate import _reference_views
+        if elevation not in self._references:
+            from .evaluate import render_reference
             from .render import Renderer
 
             renderer = Renderer(size=self.image_size)  # freed on return, its GL context with it
-            view, _ = _reference_views(renderer, None, 0.0, np.array([elevation]))  # (1, 3, S, S)
-            cache[elevation] = (view, self.orbits(view))
-        return cache[elevation]
+            view, _ = render_reference(renderer, elevations=[elevation])  # (1, 3, S, S)
+            self._references[elevation] = (view, self.orbits(view))
+        return self._references[elevation]
 
     def azimuth(self, images: ImageInput, elevation: float = 10.0, method: str = "fourier",
                 premultiplied: bool = True):

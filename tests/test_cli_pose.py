@@ -103,8 +103,8 @@ def test_cli_compare_many_views_gives_each_pair_s_estimate(tmp_path, monkeypatch
                  "--csv", str(tmp_path / "many.csv"), "--plot", str(tmp_path / "poses")]) == 0
     out = capsys.readouterr().out
     rows = _read_csv(tmp_path / "many.csv")
-    expected_order = [a, extra, *sorted(str(p) for p in folder.glob("*.png"))]
-    assert [r["image"] for r in rows] == [a] + expected_order[1:] and len(rows) == 2 + len(thetas)
+    expected_order = [a, a, extra, *sorted(str(p) for p in folder.glob("*.png"))]
+    assert [r["image"] for r in rows] == expected_order[1:] and len(rows) == 2 + len(thetas)
     for r in rows:
         one = single[r["image"]]
         for key in ("degrees_bin", "degrees_fourier", "degrees_parabolic", "undirected_degrees", "azimuth_fourier"):
@@ -115,7 +115,38 @@ def test_cli_compare_many_views_gives_each_pair_s_estimate(tmp_path, monkeypatch
     assert "of 6 views B from A" in out and "azimuth with A at 350" in out and "notes.txt" not in out
     table = [line for line in out.splitlines() if re.search(r"\.png +[+-]\d", line)]
     assert len(table) == 6 and all(line.startswith("  ...") for line in table)  # long paths cut at the left
+    # In the order of the CSV, each row names its image (the end of its path).
+    assert [line.split()[0][3:] for line in table] == [r["image"][-len(line.split()[0][3:]):]
+                                                       for line, r in zip(table, rows)]
     assert f"latent poses -> {tmp_path / 'poses.png'}" in out and png_size(tmp_path / "poses.png")[0] > 100
+
+
+def test_cli_compare_skips_an_unreadable_image_of_a_folder_and_keeps_the_rest(tmp_path, capsys):
+    model = tiny_model()
+    ckpt = str(tmp_path / "m.pt")
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    a = _png(tmp_path / "a.png", 0)
+    folder = tmp_path / "views"
+    folder.mkdir()
+    _png(folder / "v1.png", 10)
+    (folder / "v2.png").write_text("not a PNG")  # a broken download
+    _png(folder / "v3.png", 30)
+    csv_path = tmp_path / "new" / "out.csv"  # a folder that does not exist yet
+    assert main(["compare", a, str(folder), "--checkpoint", ckpt, "--csv", str(csv_path)]) == 1
+    err = capsys.readouterr().err
+    assert "v2.png: cannot read image" in err and "skipped" in err and "1 of 3 images could not be read" in err
+    assert [r["image"] for r in _read_csv(csv_path)] == [str(folder / "v1.png"), str(folder / "v3.png")]
+    assert [p.name for p in csv_path.parent.iterdir()] == ["out.csv"]  # no temporary file left
+
+
+def test_cli_tables_round_before_they_wrap():
+    from orbitnet.cli import _Column
+
+    near_360 = _Column("azimuth", "azimuth", lambda c, i: 359.99996, 2)
+    near_minus_180 = _Column("d", "d", lambda c, i: -179.9996, 2, signed=True)
+    assert near_360.text(None, 0) == "0.00" and near_360.number(None, 0, 4) == 0.0
+    assert near_minus_180.text(None, 0) == "+180.00"
+    assert _Column("d", "d", lambda c, i: -1e-9, 2, signed=True).text(None, 0) == "+0.00"
 
 
 def test_cli_compare_refuses_bad_test_views_and_outputs(tmp_path, capsys):
@@ -127,7 +158,8 @@ def test_cli_compare_refuses_bad_test_views_and_outputs(tmp_path, capsys):
     cases = [([a, str(tmp_path / "missing.png")], "missing.png: no such file or folder"),
              ([a, str(tmp_path / "empty")], "empty: the folder holds no image file"),
              ([a, a, "--reference-azimuth", "nan"], "--reference-azimuth must be a finite angle"),
-             ([a, a, "--csv", str(tmp_path)], "is a folder; give the file to write")]
+             ([a, a, "--csv", str(tmp_path)], "is a folder; give the file to write"),
+             ([a, a, "--plot", str(tmp_path)], "is a folder; give the PNG file to write")]
     for argv, message in cases:
         assert main(["compare", *argv, "--checkpoint", ckpt]) == 2, argv
         err = capsys.readouterr().err

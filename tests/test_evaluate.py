@@ -241,13 +241,14 @@ def write_epfl(root, frames=4, per360=4, frontal=(2,), sense=(1,), n=2, with_bbo
 
 def test_epfl_reader_angles_split_and_boxes(tmp_path):
     # Without times.txt the angles come from the frame numbers, with a warning.
-    write_epfl(tmp_path, frames=5, per360=8, frontal=(2, 3), sense=(1, -1), n=2, times=None)
+    write_epfl(tmp_path, frames=5, per360=9, frontal=(2, 3), sense=(1, -1), n=2, times=None)
     with pytest.warns(RuntimeWarning, match="no times.txt beside .*angles from frame numbers"):
         ds = EPFLCars(tmp_path, split=[1, 2])
     assert ds.labels == "frames"
     assert len(ds) == 10 and ds.width == 16 and ds.height == 12
     s1 = [s for s in ds.samples if s.sequence == 1]
-    # Sequence 1 turns clockwise (+1), 45 degrees a frame, frontal at frame 2: our azimuth goes down.
+    # Frame 9 ends the first turn: 8 steps of 45 degrees. Sequence 1 turns clockwise (+1), frontal
+    # at frame 2: our azimuth goes down.
     assert [s.turntable_angle for s in s1] == [315.0, 0.0, 45.0, 90.0, 135.0]
     assert [s.azimuth for s in s1] == [45.0, 0.0, 315.0, 270.0, 225.0]
     s2 = [s for s in ds.samples if s.sequence == 2]  # counter-clockwise, frontal at frame 3
@@ -269,9 +270,14 @@ def test_epfl_labels_come_from_the_capture_times(tmp_path):
     assert [s.turntable_angle for s in ds.samples] == [270.0, 0.0, 180.0, 270.0, 90.0, 180.0]
     # Counter-clockwise (-1) is this project's sense: the azimuth is the turntable angle.
     assert [s.azimuth for s in ds.samples] == [270.0, 0.0, 180.0, 270.0, 90.0, 180.0]
-    # The frame numbers alone would give 90 degrees a frame: 270, 0, 90, 180, 270, 0.
+    # The frame numbers alone would give 120 degrees a frame (3 steps to frame 4, which ends the turn).
     assert EPFLSequence(1, 6, 4.0, 2, -1).turntable_angle([1, 2, 3, 4, 5, 6]).tolist() == \
-        [270.0, 0.0, 90.0, 180.0, 270.0, 0.0]
+        [240.0, 0.0, 120.0, 240.0, 0.0, 120.0]
+    # At a constant capture rate the two agree.
+    timed = EPFLSequence(1, 6, 4.0, 2, -1, times=(0, 2, 4, 6, 8, 10))
+    assert timed.turntable_angle([1, 2, 3, 4, 5, 6]).tolist() == [240.0, 0.0, 120.0, 240.0, 0.0, 120.0]
+    with pytest.raises(ValueError, match=r"frames are whole numbers within 1..6, got 0"):
+        timed.turntable_angle(0)
 
 
 def test_epfl_standard_splits_and_layout_without_box_line(tmp_path):

@@ -289,7 +289,8 @@ def test_render_orbits_numbers_inputs_of_the_same_name(tmp_path):
     res = run(BIN / "render_orbits", "-q", "--size", "16", "--azimuths", "2", "--elevations", "0", "-o", out,
               tmp_path / "a" / "car.ply", tmp_path / "b" / "car.ply")
     assert res.returncode == 0, res.stderr
-    assert "are both named 'car': the second is written as 'car-2'" in res.stderr
+    assert f"the name 'car' of {tmp_path / 'b' / 'car.ply'} is taken (by {tmp_path / 'a' / 'car.ply'}): " \
+           f"it is written as 'car-2'" in res.stderr
     index = StaticOrbitIndex(out)
     assert index.meshes == ["car", "car-2"]
     a, b = index.load_orbit("car", 0.0), index.load_orbit("car-2", 0.0)

@@ -393,8 +393,8 @@ int main(int argc, char** argv) {
                 if (first.emplace(it.id, it.path).second) continue;
                 std::string id;
                 for (int n = 2; first.count(id = it.id + "-" + std::to_string(n)); ++n) {}
-                std::fprintf(stderr, "render_orbits: warning: %s and %s are both named '%s': the second is "
-                             "written as '%s'\n", first[it.id].c_str(), it.path.c_str(), it.id.c_str(), id.c_str());
+                std::fprintf(stderr, "render_orbits: warning: the name '%s' of %s is taken (by %s): it is "
+                             "written as '%s'\n", it.id.c_str(), it.path.c_str(), first[it.id].c_str(), id.c_str());
                 first.emplace(id, it.path);
                 it.id = id;
             }
