@@ -28,6 +28,14 @@ def pose_image(theta: float, size: int = 32) -> np.ndarray:
     return img
 
 
+def tiny_checkpoint(tmp_path) -> tuple:
+    """A model-only checkpoint of :func:`tiny_model` in ``tmp_path``: (its path, the model)."""
+    model = tiny_model()
+    path = str(tmp_path / "m.pt")
+    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, path)
+    return path, model
+
+
 def png_size(path) -> tuple:
     with open(path, "rb") as f:
         data = f.read(24)
@@ -78,9 +86,7 @@ def _read_csv(path):
 
 
 def test_cli_compare_many_views_gives_each_pair_s_estimate(tmp_path, monkeypatch, capsys):
-    model = tiny_model()
-    ckpt = str(tmp_path / "m.pt")
-    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    ckpt, _ = tiny_checkpoint(tmp_path)
     a = _png(tmp_path / "a.png", 0)
     folder = tmp_path / "views"
     folder.mkdir()
@@ -122,9 +128,7 @@ def test_cli_compare_many_views_gives_each_pair_s_estimate(tmp_path, monkeypatch
 
 
 def test_cli_compare_skips_an_unreadable_image_of_a_folder_and_keeps_the_rest(tmp_path, capsys):
-    model = tiny_model()
-    ckpt = str(tmp_path / "m.pt")
-    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    ckpt, _ = tiny_checkpoint(tmp_path)
     a = _png(tmp_path / "a.png", 0)
     folder = tmp_path / "views"
     folder.mkdir()
@@ -150,9 +154,7 @@ def test_cli_tables_round_before_they_wrap():
 
 
 def test_cli_compare_refuses_bad_test_views_and_outputs(tmp_path, capsys):
-    model = tiny_model()
-    ckpt = str(tmp_path / "m.pt")
-    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    ckpt, _ = tiny_checkpoint(tmp_path)
     a = _png(tmp_path / "a.png", 0)
     (tmp_path / "empty").mkdir()
     cases = [([a, str(tmp_path / "missing.png")], "missing.png: no such file or folder"),
@@ -315,9 +317,7 @@ def test_cli_compare_reads_a_folder_in_natural_order(tmp_path):
 
 
 def test_cli_pose_prints_the_azimuth_of_each_image(tmp_path, capsys):
-    model = tiny_model()
-    ckpt = str(tmp_path / "m.pt")
-    torch.save({"model": model.state_dict(), "model_config": model.config.to_dict()}, ckpt)
+    ckpt, model = tiny_checkpoint(tmp_path)
     folder = tmp_path / "crops"
     folder.mkdir()
     files = [_png(folder / f"c{t}.png", t) for t in (15, 100, 250)]
