@@ -155,6 +155,7 @@ def test_render_orbits_writes_a_static_dataset_and_skips_bad_meshes(mesh_dir, tm
               "-o", out, mesh_dir, bad)
     assert res.returncode == 1  # one mesh failed
     assert "broken.obj" in res.stderr and "1 of 3 meshes failed" in res.stderr
+    assert "3/3 meshes, 36 images, 1 failed" in res.stderr  # the progress line counts the failure too
     assert "GL_RENDERER" in res.stderr  # the backend in use is reported
     meta = json.loads((out / "dataset.json").read_text())
     assert meta["images"] == 2 * 3 * 6 and meta["failed"] == 1 and meta["size"] == 32

@@ -482,8 +482,9 @@ int main(int argc, char** argv) {
             done = end;
             if (!o.quiet) {
                 const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-                std::fprintf(stderr, "\rrender_orbits: %zu/%zu meshes, %zu images, %.1f s", done, items.size(),
-                             images, s);
+                std::fprintf(stderr, "\rrender_orbits: %zu/%zu meshes, %zu images", done, items.size(), images);
+                if (!failed.empty()) std::fprintf(stderr, ", %zu failed", failed.size());
+                std::fprintf(stderr, ", %.1f s", s);
                 if (done == items.size()) std::fprintf(stderr, "\n");
             }
         }
