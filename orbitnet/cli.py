@@ -593,7 +593,10 @@ def _cmd_pose(args) -> int:
     est = _load_estimator(args)
     if est is None:
         return 1
-    view, orbit = est.reference(args.elevation)
+    from .render import Renderer
+
+    view, orbit = est.reference(args.elevation,
+                                Renderer(size=est.image_size, backend=args.backend, device=args.gl_device))
     columns = [_Column("azimuth", "azimuth_fourier", lambda c, i: wrap_azimuth(float(c.degrees_fourier[i])), 2),
                _Column("bin", "azimuth_bin", lambda c, i: wrap_azimuth(float(c.degrees[i])), 1),
                _Column("parabolic", "azimuth_parabolic", lambda c, i: wrap_azimuth(float(c.degrees_parabolic[i])), 2)]
@@ -925,6 +928,10 @@ def _add_pose_parsers(sub) -> None:
     p.add_argument("--csv", metavar="OUT.csv", help="also write the estimates, one row per image")
     p.add_argument("--plot", metavar="OUT.png",
                    help="also plot the latent poses of the reference and all images around the orbit circle")
+    p.add_argument("--backend", default="auto", help="GL backend of the reference view (as for `orbitnet "
+                                                     "render`; default auto)")
+    p.add_argument("--gl-device", type=int, default=None, metavar="I",
+                   help="EGL device index (default: first hardware GPU)")
     p.set_defaults(func=_cmd_pose)
 
     p = sub.add_parser("eval", parents=[model], help="evaluate relative and absolute pose on rendered meshes "

@@ -760,7 +760,7 @@ class PoseEstimator:
         theta = wrap_azimuth(ref_theta + d)
         return float(theta[0]) if self._single(ref_image, image) else theta
 
-    def reference(self, elevation: float = 10.0) -> Tuple[Tensor, Tensor]:
+    def reference(self, elevation: float = 10.0, renderer=None) -> Tuple[Tensor, Tensor]:
         """The built-in reference car at azimuth 0: its view and its orbit.
 
         The reference is :func:`orbitnet.meshes.procedural_car` of
@@ -773,6 +773,8 @@ class PoseEstimator:
         elevation : float
             Camera elevation of the reference view in degrees, within [-90, 90]; best near the
             elevation of the images it gauges (the network's training range is -10..50).
+        renderer : orbitnet.render.Renderer, optional
+            Renders the view (of the model's image size); default: a new one, GL backend "auto".
 
         Returns
         -------
@@ -786,13 +788,17 @@ class PoseEstimator:
             from .evaluate import render_reference
             from .render import Renderer
 
-            renderer = Renderer(size=self.image_size)  # freed on return, its GL context with it
+            if renderer is None:
+                renderer = Renderer(size=self.image_size)  # freed on return, its GL context with it
+            elif renderer.size != self.image_size:
+                raise ValueError(f"renderer: renders {renderer.size}x{renderer.size} views, the model "
+                                 f"needs {self.image_size}x{self.image_size}")
             view, _ = render_reference(renderer, elevations=[elevation])  # (1, 3, S, S)
             self._references[elevation] = (view, self.orbits(view))
         return self._references[elevation]
 
     def azimuth(self, images: ImageInput, elevation: float = 10.0, method: str = "fourier",
-                premultiplied: bool = True):
+                premultiplied: bool = True, renderer=None):
         """Absolute azimuth of car images, gauged against the built-in reference car.
 
         The paper's absolute pose (section 3.5) with a synthetic reference of known pose: the
@@ -806,13 +812,14 @@ class PoseEstimator:
         elevation : float
             Elevation of the reference view in degrees (default 10).
         method, premultiplied : as in :meth:`difference`
+        renderer : as in :meth:`reference`
 
         Returns
         -------
         float for a single image, else ndarray (N,), degrees in ``[0, 360)``
         """
         x, single = self.prepare(images, premultiplied)
-        d = compare_orbits(self.reference(elevation)[1], self.orbits(x), self.K).estimate(method)
+        d = compare_orbits(self.reference(elevation, renderer)[1], self.orbits(x), self.K).estimate(method)
         theta = wrap_azimuth(d.numpy().astype(np.float64))
         return float(theta[0]) if single else theta
 

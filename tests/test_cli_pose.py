@@ -337,3 +337,5 @@ def test_cli_pose_prints_the_azimuth_of_each_image(tmp_path, capsys):
     assert "--elevation must be within [-90, 90] degrees, got 100" in capsys.readouterr().err
     assert main(["pose", str(tmp_path / "none.png"), "--checkpoint", ckpt]) == 2
     assert "none.png: no such file or folder" in capsys.readouterr().err
+    assert main(["pose", files[0], "--checkpoint", ckpt, "--backend", "vulkan"]) == 2
+    assert "backend must be one of" in capsys.readouterr().err

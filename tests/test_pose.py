@@ -417,6 +417,12 @@ def test_azimuth_is_the_comparison_with_the_built_in_reference_car():
     assert isinstance(est.azimuth(x[0], elevation=20), float)
     with pytest.raises(ValueError, match=r"elevation must be within \[-90, 90\] degrees, got 95"):
         est.azimuth(x, elevation=95)
+    from orbitnet.render import Renderer
+
+    with pytest.raises(ValueError, match=r"renderer: renders 16x16 views, the model needs 32x32"):
+        est.reference(40, Renderer(size=16))
+    # A renderer of the caller's gives the same reference as the estimator's own.
+    torch.testing.assert_close(est.reference(50, Renderer(size=32))[0], PoseEstimator(tiny_model(4)).reference(50)[0])
     with pytest.raises(ValueError, match="ref_theta must be a finite angle"):
         est.absolute(x, reference=(view, float("nan")))
 
