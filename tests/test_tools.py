@@ -297,3 +297,15 @@ def test_render_orbits_numbers_inputs_of_the_same_name(tmp_path):
     a, b = index.load_orbit("car", 0.0), index.load_orbit("car-2", 0.0)
     assert not np.array_equal(a, b)  # two different cars, both kept
     assert json.loads((out / "dataset.json").read_text())["images"] == 4
+
+
+def test_render_orbits_names_views_in_0_360_for_any_start_azimuth(tmp_path):
+    # A start below -360000 degrees used to give negative azimuths in names and labels.
+    out = tmp_path / "out"
+    res = run(BIN / "render_orbits", "-q", "--size", "8", "--azimuths", "4", "--elevations", "0",
+              "--start-azimuth", "-400010", "-o", out, meshes.cube().save_ply(tmp_path / "cube.ply"))
+    assert res.returncode == 0, res.stderr
+    index = StaticOrbitIndex(out)
+    assert index.azimuths == [40, 130, 220, 310]  # -400010 = 310 (mod 360), then 90-degree steps
+    assert sorted(p.name for p in (out / "images" / "cube").iterdir()) == \
+        ["e0_a130.png", "e0_a220.png", "e0_a310.png", "e0_a40.png"]

@@ -468,7 +468,9 @@ int main(int argc, char** argv) {
                     if (!make_dirs(dir)) throw orbit::RenderError("cannot create " + dir);
                     for (size_t e = 0; e < E; ++e)
                         for (size_t k = 0; k < K; ++k) {
-                            const float az = std::fmod(o.start_azimuth + offsets[k] + 360.f * 1000, 360.f);
+                            float az = std::fmod(o.start_azimuth + offsets[k], 360.f);  // in (-360, 360)
+                            if (az < 0.f) az += 360.f;
+                            if (az >= 360.f) az = 0.f;  // -1e-6 + 360 rounds to 360 in float
                             const std::string name = "e" + fmt_angle(o.elevations[e]) + "_a" + fmt_angle(az) + ".png";
                             orbit::write_image(dir + "/" + name, &pixels[((b * E + e) * K + k) * view_bytes],
                                                o.size, o.size, 4);
