@@ -574,13 +574,9 @@ def _cmd_compare(args) -> int:
 def _check_table_outputs(args) -> None:
     """Refuse unwritable --plot / --csv paths of ``compare`` and ``pose`` before the model loads."""
     if args.plot:
-        if Path(args.plot).is_dir():
-            raise ValueError(f"--plot {args.plot}: is a folder; give the PNG file to write")
-        _check_writable("--plot", args.plot, Path(args.plot).parent)
+        _check_output_file("--plot", args.plot, "the PNG file to write")
     if args.csv:
-        if Path(args.csv).is_dir():
-            raise ValueError(f"--csv {args.csv}: is a folder; give the file to write")
-        _check_writable("--csv", args.csv, Path(args.csv).parent)
+        _check_output_file("--csv", args.csv)
 
 
 def _cmd_pose(args) -> int:
@@ -770,6 +766,13 @@ def _write_table_csv(path: str, results, columns: list) -> str:
     return str(target)
 
 
+def _check_output_file(option: str, value: str, hint: str = "the file to write") -> None:
+    """Refuse an output file that is a folder, or whose folder cannot be written, naming the option."""
+    if Path(value).is_dir():
+        raise ValueError(f"{option} {value}: is a folder; give {hint}")
+    _check_writable(option, value, Path(value).parent)
+
+
 def _check_writable(option: str, value: str, target: Path) -> None:
     """Refuse an output path whose nearest existing folder cannot be written, naming the option."""
     existing = next((q for q in [target, *target.parents] if q.exists()), Path("."))
@@ -780,10 +783,7 @@ def _check_writable(option: str, value: str, target: Path) -> None:
 def _check_outputs(args) -> None:
     """Refuse unwritable --json / --plots paths before the evaluation, not after it."""
     if args.json:
-        j = Path(args.json)
-        if j.is_dir():
-            raise ValueError(f"--json {args.json}: is a folder; give the file to write (e.g. {j / 'eval.json'})")
-        _check_writable("--json", args.json, j.parent)
+        _check_output_file("--json", args.json, f"the file to write (e.g. {Path(args.json) / 'eval.json'})")
     if args.plots:
         d = Path(args.plots)
         if d.exists() and not d.is_dir():

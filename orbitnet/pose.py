@@ -818,10 +818,10 @@ class PoseEstimator:
         -------
         float for a single image, else ndarray (N,), degrees in ``[0, 360)``
         """
-        x, single = self.prepare(images, premultiplied)
-        d = compare_orbits(self.reference(elevation, renderer)[1], self.orbits(x), self.K).estimate(method)
+        d = compare_orbits(self.reference(elevation, renderer)[1], self.orbits(images, premultiplied),
+                           self.K).estimate(method)
         theta = wrap_azimuth(d.numpy().astype(np.float64))
-        return float(theta[0]) if single else theta
+        return float(theta[0]) if _is_single(images) else theta
 
     def metric_curve(self, a: ImageInput, b: ImageInput, premultiplied: bool = True) -> np.ndarray:
         """The orbit metric ``M(delta)``, ``delta = 0..K-1``: ``(K,)`` for two images, else ``(N, K)``."""
