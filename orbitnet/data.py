@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import csv
 import os
-import warnings
 from collections import OrderedDict
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
@@ -38,6 +37,7 @@ from .batch import OrbitBatch
 from .constants import IMAGE_SUFFIXES, MESH_SUFFIXES, PAPER_ELEVATIONS, SKIMAGE_PHOTOS
 from .inputs import fit_square
 from .io import as_elevations, find_meshes, read_image, read_rgb
+from .mesh_pool import MeshPool, skipping_mesh
 
 __all__ = [
     "PAPER_ELEVATIONS",
@@ -65,48 +65,6 @@ __all__ = [
 
 def _batch_rng(seed: int, rank: int, index: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), int(rank), int(index)])
-
-
-# -- meshes ------------------------------------------------------------------------------------
-
-
-def skipping_mesh(name, error: Exception) -> str:
-    """The warning for a mesh left out, naming it once (a load error starts with its path)."""
-    return f"skipping mesh {error}" if str(error).startswith(str(name)) else f"skipping mesh {name}: {error}"
-
-
-class _MeshCache:
-    """The meshes of one process's renderer, loaded on first use and evicted least recently used."""
-
-    def __init__(self, renderer, sources: list, capacity: int, up: str, forward: str, max_triangles=None):
-        self.renderer, self.sources, self.capacity = renderer, sources, capacity
-        self.up, self.forward, self.max_triangles = up, forward, max_triangles
-        self.resident: OrderedDict[int, object] = OrderedDict()
-        self.failed: set[int] = set()
-
-    def get(self, i: int):
-        from .render import RenderError
-
-        if i in self.resident:
-            self.resident.move_to_end(i)
-            return self.resident[i]
-        src = self.sources[i]
-        try:
-            if isinstance(src, Path):
-                ref = self.renderer.load(src, up=self.up, forward=self.forward, max_triangles=self.max_triangles)
-            else:
-                ref = self.renderer.add(src)
-        except RenderError as e:
-            self.failed.add(i)
-            warnings.warn(skipping_mesh(src, e), RuntimeWarning, stacklevel=2)
-            if len(self.failed) == len(self.sources):
-                raise RenderError("every mesh failed to load; see the warnings above") from None
-            return None
-        self.resident[i] = ref
-        while len(self.resident) > self.capacity:
-            _, old = self.resident.popitem(last=False)
-            self.renderer.unload(old)
-        return ref
 
 
 # -- sources -----------------------------------------------------------------------------------
@@ -375,9 +333,7 @@ class LiveOrbitData(_PairStream):
             self._pid = os.getpid()
             make = builtin.procedural_car if self.procedural_version == 1 else builtin.procedural_car_v2
             sources = [make(self._procedural_seed(s[1])) if isinstance(s, tuple) else s for s in self.sources]
-            self._cache = _MeshCache(
-                self._renderer, sources, self.cache_size, self.up, self.forward, self.max_triangles
-            )
+            self._cache = MeshPool(self._renderer, sources, self.cache_size, self.up, self.forward, self.max_triangles)
         return self._renderer
 
     def renderer_info(self) -> dict:
