@@ -342,7 +342,7 @@ def load_model(path: Optional[PathLike] = None, device: Union[str, torch.device]
     return model.to(device).eval()
 
 
-def export_model(run: PathLike, path: PathLike, note: Optional[str] = None) -> Path:
+def export_model(run: PathLike, path: PathLike, note: Optional[str] = None, provenance: bool = True) -> Path:
     """Write the model of a training checkpoint alone, for inference (``orbitnet export``).
 
     Keeps the weights (float32), both configurations, the step, the training time and the last
@@ -357,6 +357,10 @@ def export_model(run: PathLike, path: PathLike, note: Optional[str] = None) -> P
         The model file to write.
     note : str, optional
         Free text stored with the model (e.g. the command that trained it).
+    provenance : bool
+        Store :func:`orbitnet.model_card.training_provenance` of the run under ``provenance``: the
+        training meshes hashed, their families and licences, the split file's hash, the
+        background photographs, the exporting code's commit (default True).
     """
     source = Path(run)
     if source.is_dir():
@@ -389,4 +393,8 @@ def export_model(run: PathLike, path: PathLike, note: Optional[str] = None) -> P
         "init": ckpt.get("init"),  # the model file a fine-tuned run started from (path, sha256, ...), or None
         "note": note,
     }
+    if provenance:
+        from .model_card import training_provenance
+
+        state["provenance"] = training_provenance(ckpt["train_config"], ckpt.get("init"))
     return save_checkpoint_atomic(state, path)

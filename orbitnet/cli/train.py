@@ -303,6 +303,30 @@ def _cmd_export(args) -> int:
 
     path = export_model(args.run, args.output, note=args.note)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    if args.card:
+        _write_card(path, args.card)
+    return 0
+
+
+def _write_card(model: str, output: str | None) -> None:
+    from ..checkpoints import read_file
+    from ..io import atomic_write
+    from ..model_card import model_card
+
+    path = Path(model)
+    if not path.is_file():
+        raise SystemExit(f"orbitnet card: {model}: no such model file")
+    text = model_card(read_file(path), name=path.name)
+    if output is None:
+        print(text, end="")
+        return
+    with atomic_write(output) as f:
+        f.write(text)
+    print(f"wrote {output}")
+
+
+def _cmd_card(args) -> int:
+    _write_card(args.model, args.output)
     return 0
 
 
@@ -330,4 +354,20 @@ def add_train_parsers(sub) -> None:
     p.add_argument("run", metavar="RUN", help="a run folder of `orbitnet train` or a checkpoint file")
     p.add_argument("-o", "--output", required=True, metavar="FILE", help="the model file to write")
     p.add_argument("--note", help="free text stored with the model, e.g. the training command")
+    p.add_argument(
+        "--card",
+        metavar="FILE",
+        help="also write the model card (Markdown: training meshes, licences, split hash, backgrounds, commit)",
+    )
     p.set_defaults(func=_cmd_export)
+
+    p = sub.add_parser(
+        "card",
+        help="print the model card of a model file",
+        description="Print (or write) the model card of a model file: what it was trained on (every "
+        "real mesh file with its SHA-256, body family and licence; the procedural family; the split "
+        "file's hash; the background photographs), from the provenance `orbitnet export` stores.",
+    )
+    p.add_argument("model", metavar="MODEL", help="a model file of `orbitnet export` (or a checkpoint)")
+    p.add_argument("-o", "--output", metavar="FILE", help="write the card to FILE instead of printing it")
+    p.set_defaults(func=_cmd_card)
