@@ -103,3 +103,13 @@ def test_card_of_a_model_without_provenance_says_so(tmp_path):
 def test_card_command_names_a_missing_file(tmp_path):
     with pytest.raises(SystemExit, match="no such model file"):
         cli.main(["card", os.fspath(tmp_path / "nothing.pt")])
+
+
+def test_eval_reports_carry_the_model_provenance(tmp_path):
+    from orbitnet.evaluate.provenance import model_provenance
+
+    make_trainer(tmp_path / "run", steps=1).fit()
+    cli.main(["export", os.fspath(tmp_path / "run"), "-o", os.fspath(tmp_path / "m.pt")])
+    record = model_provenance(tmp_path / "m.pt")
+    assert record["provenance"] == read_file(tmp_path / "m.pt")["provenance"]
+    assert record["provenance"]["split"]["name"] == "cars-v1"

@@ -38,8 +38,9 @@ EVAL_POOL_ENV = "ORBITNET_EVAL_BACKGROUNDS"
 #: How a report names scikit-image's photographs when they are behind the test views.
 SKIMAGE_LABEL = "scikit-image photographs (training's pool: not disjoint)"
 
-#: The provenance fields of a model file (:func:`orbitnet.checkpoints.export_model`), as reported.
-MODEL_FIELDS = ("format", "step", "note", "orbitnet_version")
+#: The provenance fields of a model file (:func:`orbitnet.checkpoints.export_model`), as reported:
+#: ``provenance`` is what it was trained on (:func:`orbitnet.model_card.training_provenance`).
+MODEL_FIELDS = ("format", "step", "note", "orbitnet_version", "init", "provenance")
 
 
 def mesh_families(
