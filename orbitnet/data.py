@@ -228,6 +228,11 @@ class LiveOrbitData(_PairStream):
         are simplified at import. None (default): loaded as they are.
     cache : int
         Meshes kept resident per renderer.
+    mesh_memory : int, optional
+        Byte budget of the meshes resident per renderer, in MiB (:class:`orbitnet.mesh_pool.MeshPool`):
+        beyond it the least recently used meshes are unloaded and loaded again (from the import
+        cache) when drawn, with the same pixels. It must hold one batch's meshes at once. None
+        (default): no limit but ``cache``.
     up, forward : str
         Axes of the mesh files (see :meth:`orbitnet.render.Renderer.load`).
     """
@@ -260,6 +265,7 @@ class LiveOrbitData(_PairStream):
         supersample: int | None = None,
         max_triangles: int | None = None,
         cache: int = 512,
+        mesh_memory: int | None = None,
         up: str = "auto",
         forward: str = "auto",
     ):
@@ -309,6 +315,11 @@ class LiveOrbitData(_PairStream):
         self.backend, self.device = backend, device
         self.antialias, self.supersample, self.max_triangles = antialias, supersample, max_triangles
         self.cache_size, self.up, self.forward = int(cache), up, forward
+        if mesh_memory is not None and (
+            isinstance(mesh_memory, bool) or not isinstance(mesh_memory, (int, np.integer)) or mesh_memory < 1
+        ):
+            raise ValueError(f"mesh_memory must be a positive number of MiB or None (no limit), got {mesh_memory!r}")
+        self.mesh_memory = None if mesh_memory is None else int(mesh_memory)
         self._renderer = None
         self._pid = None
 
@@ -333,7 +344,10 @@ class LiveOrbitData(_PairStream):
             self._pid = os.getpid()
             make = builtin.procedural_car if self.procedural_version == 1 else builtin.procedural_car_v2
             sources = [make(self._procedural_seed(s[1])) if isinstance(s, tuple) else s for s in self.sources]
-            self._cache = MeshPool(self._renderer, sources, self.cache_size, self.up, self.forward, self.max_triangles)
+            max_bytes = None if self.mesh_memory is None else self.mesh_memory * 2**20
+            self._cache = MeshPool(
+                self._renderer, sources, self.cache_size, self.up, self.forward, self.max_triangles, max_bytes
+            )
         return self._renderer
 
     def renderer_info(self) -> dict:
@@ -342,6 +356,7 @@ class LiveOrbitData(_PairStream):
 
     def _draw_objects(self, rng: np.random.Generator) -> list:
         """The batch's B meshes (resident refs); meshes that fail to load are skipped (warned)."""
+        self._cache.start_batch()  # the previous batch is rendered: its meshes may be evicted
         refs = []
         n_files, n_proc = self.n_files, len(self.sources) - self.n_files
         while len(refs) < self.batch_size:
