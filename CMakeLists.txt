@@ -23,8 +23,24 @@ endif()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(EGL REQUIRED IMPORTED_TARGET egl)
 find_package(assimp REQUIRED)
+# Textures: built-in codecs (Debian's header-only libstb-dev, plus an SGI reader) in every build;
+# OpenImageIO, for the formats they do not read, as a plugin loaded on first need (liborbit_oiio.so),
+# so that no binary links its ~260 shared libraries. Default ON where found.
 # Debian's OpenImageIO CMake package references /usr/include/opencv4: use pkg-config.
-pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+pkg_check_modules(OIIO QUIET IMPORTED_TARGET OpenImageIO)
+option(ORBIT_WITH_OIIO "Build the OpenImageIO plugin for texture formats stb does not read" ${OIIO_FOUND})
+if(ORBIT_WITH_OIIO AND NOT OIIO_FOUND)
+  message(FATAL_ERROR "ORBIT_WITH_OIIO is ON but OpenImageIO was not found "
+          "(Debian: apt-get install libopenimageio-dev; or -DORBIT_WITH_OIIO=OFF)")
+endif()
+find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED DOC "Debian: apt-get install libstb-dev")
+foreach(_stb stb_image stb_image_write)
+  file(STRINGS "${STB_INCLUDE_DIR}/stb/${_stb}.h" _stb_line LIMIT_COUNT 1 REGEX " - v[0-9.]+")
+  string(REGEX MATCH "v([0-9.]+)" _ "${_stb_line}")
+  string(TOUPPER "${_stb}" _stb_upper)
+  set(ORBIT_${_stb_upper}_VERSION "${CMAKE_MATCH_1}")
+endforeach()
+message(STATUS "orbitnet: OpenImageIO plugin ${ORBIT_WITH_OIIO}, stb_image ${ORBIT_STB_IMAGE_VERSION}")
 find_package(glm REQUIRED)
 find_path(GLCOREARB_INCLUDE_DIR GL/glcorearb.h REQUIRED)
 if(ORBIT_WITH_MESHOPTIMIZER AND NOT meshoptimizer_FOUND)
@@ -54,7 +70,9 @@ add_custom_command(
 set(IMPORT_DIGEST_HEADER "${CMAKE_CURRENT_BINARY_DIR}/generated/orbit_import_digest.hpp")
 set(IMPORT_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer/include/orbit/mesh.hpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src/image_builtin.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src/image_io.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src/image_oiio_plugin.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src/import_assimp.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src/import_cache.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src/import_isolated.cpp
@@ -74,6 +92,7 @@ add_library(orbit_render STATIC
   renderer/src/context.cpp
   renderer/src/context_egl.cpp
   renderer/src/context_osmesa.cpp
+  renderer/src/image_builtin.cpp
   renderer/src/image_io.cpp
   renderer/src/import_assimp.cpp
   renderer/src/import_cache.cpp
@@ -90,10 +109,21 @@ add_library(orbit_render STATIC
 target_compile_definitions(orbit_render PRIVATE ORBIT_VERSION="${PROJECT_VERSION}")
 target_include_directories(orbit_render
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/renderer/include ${GLCOREARB_INCLUDE_DIR}
-  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated ${STB_INCLUDE_DIR})
 target_link_libraries(orbit_render
   PUBLIC PkgConfig::EGL
-  PRIVATE assimp::assimp PkgConfig::OIIO glm::glm ${CMAKE_DL_LIBS})
+  PRIVATE assimp::assimp glm::glm ${CMAKE_DL_LIBS})
+set_source_files_properties(renderer/src/image_builtin.cpp PROPERTIES COMPILE_DEFINITIONS
+  "ORBIT_STB_IMAGE_VERSION=\"${ORBIT_STB_IMAGE_VERSION}\";ORBIT_STB_IMAGE_WRITE_VERSION=\"${ORBIT_STB_IMAGE_WRITE_VERSION}\"")
+if(ORBIT_WITH_OIIO)
+  # Loaded with dlopen by image_io.cpp from the folder of the binary (or its bin/).
+  add_library(orbit_oiio MODULE renderer/src/image_oiio_plugin.cpp)
+  target_link_libraries(orbit_oiio PRIVATE PkgConfig::OIIO)
+  set_target_properties(orbit_oiio PROPERTIES CXX_VISIBILITY_PRESET hidden)
+  target_compile_options(orbit_oiio PRIVATE -Wall -Wextra)
+  target_compile_definitions(orbit_render PRIVATE ORBIT_WITH_OIIO=1 ORBIT_OIIO_VERSION="${OIIO_VERSION}")
+  add_dependencies(orbit_render orbit_oiio)
+endif()
 if(ORBIT_WITH_MESHOPTIMIZER)
   target_compile_definitions(orbit_render PRIVATE ORBIT_WITH_MESHOPTIMIZER=1)
   target_link_libraries(orbit_render PRIVATE meshoptimizer::meshoptimizer)
@@ -121,8 +151,14 @@ if(ORBIT_BUILD_PYTHON)
   install(TARGETS _render LIBRARY DESTINATION orbitnet)
   # The helper and the CLI travel inside the package; `render_orbits` on PATH execs the latter.
   install(TARGETS orbit_import render_orbits RUNTIME DESTINATION orbitnet/bin)
+  if(ORBIT_WITH_OIIO)
+    install(TARGETS orbit_oiio LIBRARY DESTINATION orbitnet/bin)
+  endif()
 else()
   install(TARGETS orbit_import render_orbits RUNTIME DESTINATION bin)
+  if(ORBIT_WITH_OIIO)
+    install(TARGETS orbit_oiio LIBRARY DESTINATION bin)
+  endif()
 endif()
 
 if(ORBIT_BUILD_TESTS)
@@ -145,6 +181,14 @@ if(ORBIT_BUILD_TESTS)
   target_link_libraries(test_import_cache PRIVATE orbit_render)
   target_compile_options(test_import_cache PRIVATE -Wall -Wextra)
   add_test(NAME import_cache COMMAND test_import_cache)
+  # The built-in image decoders against OpenImageIO (TORCS's SGI textures, PNG): same pixels.
+  add_executable(test_image_decode renderer/tests/test_image_decode.cpp)
+  target_include_directories(test_image_decode PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/renderer/src)
+  target_link_libraries(test_image_decode PRIVATE orbit_render)
+  target_compile_options(test_image_decode PRIVATE -Wall -Wextra)
+  target_compile_definitions(test_image_decode PRIVATE
+    ORBIT_TORCS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data/torcs-cars")
+  add_test(NAME image_decode COMMAND test_image_decode)
   add_test(NAME render_orbits_help COMMAND render_orbits --help)
   add_test(NAME render_orbits_bad_size COMMAND render_orbits --size 0 -o out x.obj)
   set_tests_properties(render_orbits_bad_size PROPERTIES WILL_FAIL ON)

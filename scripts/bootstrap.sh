@@ -8,7 +8,7 @@ VENV=${1:-.venv}
 PYTHON=${PYTHON:-python3}
 
 APT_PACKAGES=(build-essential pkg-config libegl-dev libgl-dev libosmesa6-dev libegl-mesa0
-              libgl1-mesa-dri libassimp-dev libglm-dev libopenimageio-dev libmeshoptimizer-dev)
+              libgl1-mesa-dri libassimp-dev libglm-dev libopenimageio-dev libmeshoptimizer-dev libstb-dev)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
