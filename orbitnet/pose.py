@@ -7,6 +7,11 @@ convention is explained): every difference is ``theta_test - theta_ref`` in degr
 Absolute azimuth is gauged against a reference view of known azimuth (paper section 3.5), by
 default the built-in reference car of :mod:`orbitnet.reference`.
 
+Every estimate can come with its confidence (:mod:`orbitnet.confidence`): ``return_confidence=True``
+of :meth:`PoseEstimator.difference`, :meth:`~PoseEstimator.absolute` and
+:meth:`~PoseEstimator.azimuth`, or :meth:`PoseEstimator.confidence`; calibrated probabilities
+where the model file carries a calibration (``orbitnet calibrate``), ``NaN`` otherwise.
+
 The names of the orbit metric, of image preparation and of model loading
 (:mod:`orbitnet.checkpoints`) are re-exported here, where they have always been importable.
 """
@@ -15,13 +20,24 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Tuple, Union
+import warnings
+from pathlib import Path
+from typing import Optional, Tuple, Union
 
 import numpy as np
 import torch
 from torch import Tensor
 
-from .checkpoints import DEFAULT_MODEL, CheckpointError, ModelNotFoundError, load_model, torch_device
+from .checkpoints import (
+    DEFAULT_MODEL,
+    CheckpointError,
+    ModelNotFoundError,
+    checkpoint_path,
+    load_model,
+    read_file,
+    torch_device,
+)
+from .confidence import Calibration, Confidence, confidence_score, uncalibrated, weights_sha256
 from .constants import IMAGE_SUFFIXES as IMAGE_SUFFIXES  # re-exported: orbitnet.pose.IMAGE_SUFFIXES
 from .inputs import ImageInput, as_background, is_single_image, prepare_images
 from .metric import METHODS as METHODS  # re-exported, as each orbit metric name imported `as` itself
@@ -59,6 +75,10 @@ class PoseEstimator:
         Behind transparent pixels of RGBA input, see :func:`prepare_images` (default black).
     batch_size : int
         Images encoded per forward pass.
+    calibration : Calibration or dict, optional
+        The confidence calibration of this model (:mod:`orbitnet.confidence`); ``None``: no
+        calibrated confidence (:meth:`confidence` gives ``NaN`` probabilities and the raw score).
+        :meth:`from_checkpoint` reads it from the model file.
 
     Examples
     --------
@@ -67,10 +87,17 @@ class PoseEstimator:
     >>> est.difference("a.png", "b.png")            # theta_b - theta_a, degrees in (-180, 180]
     >>> est.absolute("b.png", reference=("a.png", 30.0))   # theta_b in [0, 360)
     >>> est.azimuth("b.png")                        # against the built-in reference car
+    >>> d, conf = est.difference("a.png", "b.png", return_confidence=True)
+    >>> conf.confidence, conf.p_flip, conf.likely_flip   # P(error <= 15 deg), P(flip), a warning flag
     """
 
     def __init__(
-        self, model: OrbitNet, device: Union[str, torch.device] = "auto", background=0.0, batch_size: int = 256
+        self,
+        model: OrbitNet,
+        device: Union[str, torch.device] = "auto",
+        background=0.0,
+        batch_size: int = 256,
+        calibration: Union[Calibration, dict, None] = None,
     ):
         if not isinstance(model, OrbitNet):
             raise ValueError(f"model must be an OrbitNet, got {type(model).__name__}")
@@ -81,6 +108,9 @@ class PoseEstimator:
         self.background = background
         as_background(background)  # validate now, not at the first image
         self.batch_size = int(batch_size)
+        if calibration is not None and not isinstance(calibration, Calibration):
+            calibration = Calibration.from_dict(calibration)
+        self.calibration: Optional[Calibration] = calibration
         self._references: dict = {}  # elevation -> (view, orbit) of the built-in reference car
 
     @classmethod
@@ -89,6 +119,10 @@ class PoseEstimator:
     ) -> "PoseEstimator":
         """An estimator from a training checkpoint; ``None`` loads the model shipped with the package.
 
+        The file's ``"calibration"`` entry (``orbitnet calibrate``) becomes :attr:`calibration`
+        when it was fitted for these very weights; a calibration of other weights is ignored
+        with a warning. ``calibration=`` in ``kwargs`` overrides the file's.
+
         Raises
         ------
         ModelNotFoundError
@@ -96,7 +130,10 @@ class PoseEstimator:
         CheckpointError
             An unreadable checkpoint.
         """
-        return cls(load_model(path, device), device=device, **kwargs)
+        model = load_model(path, device)
+        if "calibration" not in kwargs:
+            kwargs["calibration"] = _file_calibration(path, model)
+        return cls(model, device=device, **kwargs)
 
     @property
     def config(self) -> OrbitNetConfig:
@@ -160,7 +197,48 @@ class PoseEstimator:
     def _single(a: ImageInput, b: ImageInput) -> bool:
         return is_single_image(a) and is_single_image(b)
 
-    def difference(self, a: ImageInput, b: ImageInput, method: str = "fourier", premultiplied: bool = True):
+    def confidence_of(self, comparison: OrbitComparison, task: str = "relative") -> Confidence:
+        """The confidence of every estimate of ``comparison`` (:mod:`orbitnet.confidence`).
+
+        Parameters
+        ----------
+        comparison : OrbitComparison
+            Of :meth:`compare`, or :func:`compare_orbits` of orbits of this model.
+        task : {"relative", "absolute"}
+            The calibration's map: two views of a car (``"relative"``), or a view against the
+            built-in reference car (``"absolute"``, as :meth:`azimuth`).
+
+        Returns
+        -------
+        Confidence
+            Arrays ``(N,)``: calibrated ``P(error <= 15 deg)`` (``confidence``), ``P(flip)``,
+            ``likely_flip`` and the raw ``score``; ``NaN`` probabilities (``calibrated=False``)
+            when the model carries no calibration.
+        """
+        score = confidence_score(comparison.amplitude, comparison.K)
+        if self.calibration is None:
+            return uncalibrated(score, task)
+        return self.calibration.predict(score, task)
+
+    def confidence(self, a: ImageInput, b: ImageInput, premultiplied: bool = True) -> Confidence:
+        """The confidence of :meth:`difference` ``(a, b)``, without changing what it returns.
+
+        Returns
+        -------
+        Confidence
+            Floats for two single images, else arrays ``(N,)`` (:meth:`confidence_of`).
+        """
+        conf = self.confidence_of(self.compare(a, b, premultiplied), "relative")
+        return conf.single() if self._single(a, b) else conf
+
+    def difference(
+        self,
+        a: ImageInput,
+        b: ImageInput,
+        method: str = "fourier",
+        premultiplied: bool = True,
+        return_confidence: bool = False,
+    ):
         """Signed pose difference ``theta_b - theta_a`` in degrees, in ``(-180, 180]``.
 
         Positive when ``b``'s object is turned counter-clockwise (seen from above) from ``a``'s.
@@ -176,13 +254,25 @@ class PoseEstimator:
         premultiplied : bool
             Whether RGBA arrays hold premultiplied colour (:func:`prepare_images`; default, as
             the renderer returns them).
+        return_confidence : bool
+            Also return the estimates' :class:`~orbitnet.confidence.Confidence` (task
+            ``"relative"``); the differences are the same either way.
 
         Returns
         -------
         float for two single images, else ndarray (N,)
+            With ``return_confidence``: ``(difference, Confidence)``.
         """
-        d = self.compare(a, b, premultiplied).estimate(method).numpy().astype(np.float64)
-        return float(d[0]) if self._single(a, b) else d
+        c = self.compare(a, b, premultiplied)
+        d = c.estimate(method).numpy().astype(np.float64)
+        return self._result(d, c, "relative", self._single(a, b), return_confidence)
+
+    def _result(self, values: np.ndarray, c: OrbitComparison, task: str, single: bool, with_confidence: bool):
+        out = float(values[0]) if single else values
+        if not with_confidence:
+            return out
+        conf = self.confidence_of(c, task)
+        return out, (conf.single() if single else conf)
 
     def absolute(
         self,
@@ -190,6 +280,7 @@ class PoseEstimator:
         reference: Tuple[ImageInput, float],
         method: str = "fourier",
         premultiplied: bool = True,
+        return_confidence: bool = False,
     ):
         """Absolute azimuth gauged against a reference view of known azimuth (paper section 3.5).
 
@@ -199,11 +290,15 @@ class PoseEstimator:
         reference : (ref_image, ref_theta)
             A view (typically synthetic) and its azimuth in degrees.
         method, premultiplied : as in :meth:`difference`
+        return_confidence : bool
+            Also return the :class:`~orbitnet.confidence.Confidence`, of task ``"relative"``
+            (a view against another view, as :meth:`difference`).
 
         Returns
         -------
         float for a single image, else ndarray (N,)
-            ``(ref_theta + difference(ref_image, image)) mod 360``, in ``[0, 360)``.
+            ``(ref_theta + difference(ref_image, image)) mod 360``, in ``[0, 360)``; with
+            ``return_confidence``: ``(azimuth, Confidence)``.
         """
         try:
             ref_image, ref_theta = reference
@@ -212,9 +307,9 @@ class PoseEstimator:
             raise ValueError("reference must be a pair (ref_image, ref_theta in degrees)") from None
         if not math.isfinite(ref_theta):
             raise ValueError(f"reference: ref_theta must be a finite angle in degrees, got {ref_theta}")
-        d = self.compare(ref_image, image, premultiplied).estimate(method).numpy().astype(np.float64)
-        theta = wrap_azimuth(ref_theta + d)
-        return float(theta[0]) if self._single(ref_image, image) else theta
+        c = self.compare(ref_image, image, premultiplied)
+        theta = wrap_azimuth(ref_theta + c.estimate(method).numpy().astype(np.float64))
+        return self._result(np.atleast_1d(theta), c, "relative", self._single(ref_image, image), return_confidence)
 
     def reference(self, elevation: float = 10.0, renderer=None) -> Tuple[Tensor, Tensor]:
         """The built-in reference car at azimuth 0: its view and its orbit.
@@ -261,6 +356,7 @@ class PoseEstimator:
         method: str = "fourier",
         premultiplied: bool = True,
         renderer=None,
+        return_confidence: bool = False,
     ):
         """Absolute azimuth of car images, gauged against the built-in reference car.
 
@@ -276,18 +372,46 @@ class PoseEstimator:
             Elevation of the reference view in degrees (default 10).
         method, premultiplied : as in :meth:`difference`
         renderer : as in :meth:`reference`
+        return_confidence : bool
+            Also return the :class:`~orbitnet.confidence.Confidence` (task ``"absolute"``: the
+            calibration's map for views against the built-in reference car); the azimuths are
+            the same either way.
 
         Returns
         -------
         float for a single image, else ndarray (N,), degrees in ``[0, 360)``
+            With ``return_confidence``: ``(azimuth, Confidence)``.
         """
-        d = compare_orbits(self.reference(elevation, renderer)[1], self.orbits(images, premultiplied), self.K).estimate(
-            method
-        )
-        theta = wrap_azimuth(d.numpy().astype(np.float64))
-        return float(theta[0]) if is_single_image(images) else theta
+        c = compare_orbits(self.reference(elevation, renderer)[1], self.orbits(images, premultiplied), self.K)
+        theta = wrap_azimuth(c.estimate(method).numpy().astype(np.float64))
+        return self._result(np.atleast_1d(theta), c, "absolute", is_single_image(images), return_confidence)
 
     def metric_curve(self, a: ImageInput, b: ImageInput, premultiplied: bool = True) -> np.ndarray:
         """The orbit metric ``M(delta)``, ``delta = 0..K-1``: ``(K,)`` for two images, else ``(N, K)``."""
         curve = self.compare(a, b, premultiplied).curve.numpy()
         return curve[0] if self._single(a, b) else curve
+
+
+def _file_calibration(path: Union[str, os.PathLike, None], model: OrbitNet) -> Optional[Calibration]:
+    """The ``"calibration"`` entry of the model file at ``path`` (``None``: the shipped model), when
+    it was fitted for ``model``'s weights; None when there is none (or, with a warning, when it
+    belongs to other weights)."""
+    p = Path(DEFAULT_MODEL) if path is None else checkpoint_path(path)
+    state = read_file(p)
+    entry = state.get("calibration") if isinstance(state, dict) else None
+    if entry is None:
+        return None
+    try:
+        calibration = Calibration.from_dict(entry, where=f"{os.fspath(p)}: calibration")
+    except ValueError as e:
+        raise CheckpointError(str(e)) from None
+    if calibration.weights != weights_sha256(model.state_dict()):
+        warnings.warn(
+            f"{os.fspath(p)}: its calibration was fitted for other weights (weights_sha256 "
+            f"{str(calibration.weights)[:12]}...): the confidence is uncalibrated; run `orbitnet calibrate` "
+            "on this model",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return None
+    return calibration

@@ -7,7 +7,8 @@ One module per command group, sharing the parent parsers and argument types of
 * :mod:`orbitnet.cli.data`: ``data torcs``, ``data trigger`` (fetching meshes);
 * :mod:`orbitnet.cli.train`: ``train`` (options generated from ``TrainConfig``), ``export``;
 * :mod:`orbitnet.cli.pose`: ``compare``, ``pose`` (the network on images);
-* :mod:`orbitnet.cli.eval`: ``eval``.
+* :mod:`orbitnet.cli.eval`: ``eval``;
+* :mod:`orbitnet.cli.calibrate`: ``calibrate`` (the confidence of a model, fitted on the val families).
 
 ``--gl-device N`` is the EGL device and ``--device`` the torch device in every command. Building
 the parser and ``--help`` import neither torch nor the renderer.
@@ -23,6 +24,7 @@ from typing import Any
 
 from .._version import __version__
 from ..constants import MESH_SUFFIXES
+from .calibrate import add_calibrate_parser
 from .common import LazyParser
 from .data import add_data_parser
 from .eval import add_eval_parser
@@ -59,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_data_parser(sub)
     add_pose_parsers(sub)  # compare, pose
     add_eval_parser(sub)
+    add_calibrate_parser(sub)
     return parser
 
 

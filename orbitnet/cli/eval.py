@@ -28,6 +28,8 @@ def _check_outputs(args) -> None:
     """Refuse unwritable --json / --plots paths before the evaluation, not after it."""
     if args.json:
         check_output_file("--json", args.json, f"the file to write (e.g. {Path(args.json) / 'eval.json'})")
+    if args.csv:
+        check_output_file("--csv", args.csv, f"the file to write (e.g. {Path(args.csv) / 'estimates.csv'})")
     if args.plots:
         d = Path(args.plots)
         if d.exists() and not d.is_dir():
@@ -138,7 +140,60 @@ def _write_plots(args, est, result) -> None:
                 out / f"confusion_{task}.png", data["true"], data["fourier"], title=f"{task} pose (Fourier estimate)"
             )
         )
+    if result.confidence.get("risk_coverage"):
+        from ..evaluate.confidence_plots import plot_risk_coverage
+
+        written.append(plot_risk_coverage(out / "risk_coverage.png", result))
     print(f"plots -> {', '.join(written)}")
+
+
+#: The columns of ``orbitnet eval --csv``: one row per estimate.
+ESTIMATE_COLUMNS = (
+    "task",
+    "mesh",
+    "elevation",
+    "true",
+    "bin",
+    "fourier",
+    "parabolic",
+    "score",
+    "confidence",
+    "p_flip",
+    "likely_flip",
+)
+
+
+def _write_estimates_csv(path: str, result) -> str:
+    """``--csv``: every estimate, absolute first, with its score and confidence (empty uncalibrated)."""
+    import csv
+
+    import numpy as np
+
+    from ..io import atomic_write
+
+    names = result.protocol["meshes"]
+    with atomic_write(path, newline="") as f:
+        w = csv.writer(f)
+        w.writerow(ESTIMATE_COLUMNS)
+        for task, data in (("absolute", result.absolute), ("relative", result.relative)):
+            if not data:
+                continue
+            n = data["true"].size
+            mesh = data.get("mesh", np.full(n, -1))
+            elevation = data.get("elevation", np.full(n, np.nan))
+            calibrated = "confidence" in data and bool(np.isfinite(data["confidence"]).all())
+            for i in range(n):
+                conf = (
+                    [f"{data['confidence'][i]:.4f}", f"{data['p_flip'][i]:.4f}", int(data["likely_flip"][i])]
+                    if calibrated
+                    else ["", "", ""]
+                )
+                w.writerow(
+                    [task, names[mesh[i]] if mesh[i] >= 0 else "", f"{elevation[i]:g}"]
+                    + [f"{data[k][i]:.4f}" for k in ("true", "bin", "fourier", "parabolic", "score")]
+                    + conf
+                )
+    return str(Path(path))
 
 
 def _print_summary(result, grouping: str) -> None:
@@ -194,6 +249,8 @@ def _cmd_eval(args) -> int:
         with atomic_write(args.json) as f:  # whole or not at all; makes the folder
             f.write(json.dumps(doc, indent=2) + "\n")
         print(f"report -> {args.json}")
+    if args.csv:
+        print(f"estimates -> {_write_estimates_csv(args.csv, result)}")
     if args.plots:
         _write_plots(args, est, result)
     return 0
@@ -311,6 +368,14 @@ def add_eval_parser(sub) -> None:
         help="azimuth of the reference view (default 0: facing its front)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of azimuths, backgrounds and pairs (default 0)")
-    p.add_argument("--json", metavar="OUT", help="write protocol and reports as JSON")
-    p.add_argument("--plots", metavar="DIR", help="write orbit, error-histogram and confusion plots")
+    p.add_argument(
+        "--json", metavar="OUT", help="write protocol and reports as JSON (with the confidence's risk-coverage)"
+    )
+    p.add_argument(
+        "--csv",
+        metavar="OUT.csv",
+        help="write every estimate: task, mesh, elevation, true, bin, fourier, parabolic, score, "
+        "confidence, p_flip, likely_flip (the confidence columns empty without a calibration)",
+    )
+    p.add_argument("--plots", metavar="DIR", help="write orbit, error-histogram, confusion and risk-coverage plots")
     p.set_defaults(func=_cmd_eval)

@@ -13,7 +13,7 @@ import numpy as np
 
 from .common import check_output_file, load_estimator, model_parent, renderer_parent
 
-__all__ = ["COMPARE_CHUNK", "ORBIT_PLOT_THUMBNAILS", "add_pose_parsers"]
+__all__ = ["COMPARE_CHUNK", "ORBIT_PLOT_THUMBNAILS", "CONFIDENCE_COLUMNS", "add_pose_parsers"]
 
 COMPARE_CHUNK = 256  # test images read and encoded at a time: memory stays flat over large folders
 ORBIT_PLOT_THUMBNAILS = 72  # with more test views, the latent-pose plot draws points only
@@ -109,8 +109,7 @@ def _cmd_pose(args) -> int:
         args,
         est,
         images,
-        view,
-        orbit,
+        (view, orbit, "absolute"),
         "image",
         columns,
         title,
@@ -142,13 +141,21 @@ def _compare_two(args, est, b: Path) -> int:
     width = max(len(r[0]) for r in rows)
     for label, value in rows:
         print(f"  {label:<{width}} {value}")
+    conf = est.confidence_of(c, "relative")
+    if _confidence_note(est):
+        print(
+            f"  confidence: P(error <= 15°) {100 * conf.confidence[0]:.0f}%, P(front/back flip) {100 * conf.p_flip[0]:.0f}%"
+        )
+    if conf.likely_flip[0]:
+        print(f"orbitnet: warning: this estimate {_FLIP_WARNING}", file=sys.stderr)
     if float(c.amplitude[0]) <= 1e-6:
         print(
             "orbitnet: warning: the orbit metric is flat (a latent pose near 0): the direction is undetermined",
             file=sys.stderr,
         )
     if args.csv:
-        print(f"table -> {_write_table_csv(args.csv, [(b, c, 0)], _difference_columns(args.reference_azimuth))}")
+        rows = [(b, c, 0, conf)]
+        print(f"table -> {_write_table_csv(args.csv, rows, _difference_columns(args.reference_azimuth))}")
     if args.plot:
         from ..plots import plot_metric_curve
 
@@ -201,8 +208,7 @@ def _compare_many(args, est, tests: list[Path]) -> int:
         args,
         est,
         tests,
-        view,
-        est.orbits(view),
+        (view, est.orbits(view), "relative"),
         "B",
         _difference_columns(reference),
         title,
@@ -227,23 +233,28 @@ def _read_chunk(est, paths: list[Path], names: list[str], skipped: list[Path]):
 
 
 def _view_table(
-    args, est, tests: list[Path], ref_view, ref_orbit, label: str, columns: list, title: list, plot_title: str
+    args, est, tests: list[Path], reference, label: str, columns: list, title: list, plot_title: str
 ) -> int:
     """Every test view against one reference orbit, a row each, printed as the views are encoded.
 
-    The views are read and encoded COMPARE_CHUNK at a time, so memory stays flat over large
-    folders; ``--csv`` and ``--plot`` of ``args`` are written at the end.
+    ``reference`` is ``(view, orbit, task)``: the reference's view and orbit and the task of the
+    confidence calibration (``"relative"`` or ``"absolute"``). The views are read and encoded
+    COMPARE_CHUNK at a time, so memory stays flat over large folders; ``--csv`` and ``--plot``
+    of ``args`` are written at the end.
     """
     import torch
 
     from ..pose import compare_orbits
 
+    ref_view, ref_orbit, task = reference
+    calibrated = _confidence_note(est)
     names = [str(t) for t in tests]
     width = max(len(label), min(max(len(n) for n in names), 48))
     for line in title:
         print(line)
-    print(f"  {label:<{width}}" + "".join(f" {col.header:>{max(8, len(col.header))}}" for col in columns))
-    results, poses, thumbs, flat, skipped = [], [ref_orbit[:, 0]], [ref_view], 0, []
+    heads = [col.header for col in columns] + (["conf", "P(flip)"] if calibrated else [])
+    print(f"  {label:<{width}}" + "".join(f" {h:>{max(8, len(h))}}" for h in heads))
+    results, poses, thumbs, flat, skipped, flips = [], [ref_orbit[:, 0]], [ref_view], 0, [], 0
     for start in range(0, len(tests), COMPARE_CHUNK):
         chunk, names_chunk, images = _read_chunk(
             est, tests[start : start + COMPARE_CHUNK], names[start : start + COMPARE_CHUNK], skipped
@@ -253,15 +264,21 @@ def _view_table(
         x = torch.cat(images)  # (n, 3, S, S)
         X = est.orbits(x)  # (n, K, 2)
         c = compare_orbits(ref_orbit, X, est.K)
+        conf = est.confidence_of(c, task)
         poses.append(X[:, 0])
         if len(tests) <= ORBIT_PLOT_THUMBNAILS:
             thumbs.append(x)
         for i, path in enumerate(chunk):
-            results.append((path, c, i))
+            results.append((path, c, i, conf))
             undetermined = float(c.amplitude[i]) <= 1e-6
             flat += undetermined
+            flips += bool(conf.likely_flip[i])
             row = "".join(f" {col.text(c, i):>{max(8, len(col.header))}}" for col in columns)
-            print(f"  {_clip(names_chunk[i], width):<{width}}{row}" + (" ?" if undetermined else ""), flush=True)
+            row += _confidence_cells(conf, i) if calibrated else ""
+            marks = (" ?" if undetermined else "") + (" !" if conf.likely_flip[i] else "")
+            print(f"  {_clip(names_chunk[i], width):<{width}}{row}{marks}", flush=True)
+    if flips:
+        print(f"orbitnet: warning: {flips} of {len(tests)} views (marked !) {_FLIP_WARNING}", file=sys.stderr)
     if flat:
         print(
             f"orbitnet: warning: {flat} of {len(tests)} views (marked ?) have a flat orbit metric "
@@ -299,17 +316,50 @@ def _clip(text: str, width: int) -> str:
 
 
 def _write_table_csv(path: str, results, columns: list) -> str:
-    """One row per test view: image, the columns, the metric's amplitude (written whole, then renamed)."""
+    """One row per test view: image, the columns, the metric's amplitude and the confidence (empty
+    without a calibration); written whole, then renamed."""
     import csv
 
     from ..io import atomic_write
 
     with atomic_write(path, newline="") as f:  # makes the folder, as --plot does
         w = csv.writer(f)
-        w.writerow(["image", *(col.csv for col in columns), "amplitude"])
-        for image, c, i in results:
-            w.writerow([str(image), *(f"{col.number(c, i, 4):.4f}" for col in columns), f"{float(c.amplitude[i]):.6g}"])
+        w.writerow(["image", *(col.csv for col in columns), "amplitude", *CONFIDENCE_COLUMNS])
+        for image, c, i, conf in results:
+            cells = [f"{float(conf.confidence[i]):.4f}", f"{float(conf.p_flip[i]):.4f}", int(conf.likely_flip[i])]
+            w.writerow(
+                [
+                    str(image),
+                    *(f"{col.number(c, i, 4):.4f}" for col in columns),
+                    f"{float(c.amplitude[i]):.6g}",
+                    *(cells if conf.calibrated else ["", "", ""]),
+                ]
+            )
     return str(Path(path))
+
+
+#: The confidence columns of the CSV tables (empty where the model carries no calibration).
+CONFIDENCE_COLUMNS = ("confidence", "p_flip", "likely_flip")
+
+_FLIP_WARNING = (
+    "may well be a front/back flip: P(flip) >= P(error <= 15°), the opposite direction is as likely as this one"
+)
+
+
+def _confidence_note(est) -> bool:
+    """Whether ``est`` has a calibrated confidence; says on stderr what is missing when it has none."""
+    if est.calibration is not None:
+        return True
+    print(
+        "orbitnet: note: confidence unavailable: the model carries no calibration (fit one with "
+        "`orbitnet calibrate MODEL --meshes VAL -o OUT.pt`); the CSV's confidence columns stay empty",
+        file=sys.stderr,
+    )
+    return False
+
+
+def _confidence_cells(conf, i: int) -> str:
+    return f" {100 * conf.confidence[i]:>7.1f}%" + f" {100 * conf.p_flip[i]:>7.1f}%"
 
 
 def add_pose_parsers(sub) -> None:

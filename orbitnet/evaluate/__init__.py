@@ -32,8 +32,10 @@ Layout: :mod:`~orbitnet.evaluate.reports` (the metrics above, tables, :class:`Me
 :mod:`~orbitnet.evaluate.mesh_protocol` (:func:`evaluate_meshes`, :func:`iter_test_views`) and
 :mod:`~orbitnet.evaluate.dataset_protocol` (:func:`evaluate_dataset`, EPFL and PASCAL3D+),
 :mod:`~orbitnet.evaluate.photo_protocol` (:func:`evaluate_photos`, a user's labelled crops) and
-:mod:`~orbitnet.evaluate.provenance` (the split, background pool and model of a report). Every name is importable
-from ``orbitnet.evaluate`` itself, as it has always been.
+:mod:`~orbitnet.evaluate.provenance` (the split, background pool and model of a report),
+:mod:`~orbitnet.evaluate.calibration` (``orbitnet calibrate``: the confidence of a model fitted on
+the val families, :mod:`orbitnet.confidence`) and :mod:`~orbitnet.evaluate.confidence_plots` (the
+risk-coverage plot). Every name is importable from ``orbitnet.evaluate`` itself, as it has always been.
 """
 
 from __future__ import annotations

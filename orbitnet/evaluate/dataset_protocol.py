@@ -308,4 +308,5 @@ def evaluate_dataset(
     args = (names, az.size, rel, pairs, crop, ref_name, reference_azimuth, reference_elevation, ref_elev, known, seed)
     protocol = _dataset_protocol(estimator, renderer, dataset, *args)
     protocol.update(extra, **({} if det is None else {"detections": det}))
-    return MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=views)
+    result = MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=views)
+    return result.add_confidence(estimator.calibration)

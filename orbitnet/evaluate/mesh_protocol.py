@@ -269,4 +269,4 @@ def evaluate_meshes(
     )
     cars, protocol["split"] = mesh_families(got["names"], split)  # the bootstrap's cars: body families
     result = MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=got["plot_views"])
-    return result.add_intervals(cars, unit=protocol["split"]["unit"], seed=seed)
+    return result.add_confidence(estimator.calibration).add_intervals(cars, unit=protocol["split"]["unit"], seed=seed)

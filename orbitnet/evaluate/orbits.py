@@ -8,6 +8,7 @@ from typing import Any, Dict, Optional
 import numpy as np
 import torch
 
+from ..confidence import confidence_score
 from ..metric import METHODS, OrbitComparison, as_angles, compare_orbits, wrap_azimuth, wrap_degrees
 from ..pose import PoseEstimator
 from ..reference import render_reference
@@ -65,6 +66,7 @@ def _relative(X: torch.Tensor, az: np.ndarray, groups, pairs: Optional[int], rng
         **est,
         "index": np.stack([first_i, second_i], 1),
         "undirected": c.undirected_degrees.double().numpy(),
+        "score": confidence_score(c.amplitude, c.K),
     }
 
 
@@ -94,6 +96,7 @@ def _absolute(X: torch.Tensor, az: np.ndarray, reference_orbits, reference_azimu
         "true": true,
         **est,
         "index": np.arange(az.size),
+        "score": confidence_score(c.amplitude, c.K),
     }
 
 
@@ -134,7 +137,8 @@ def evaluate_orbits(
     dict
         ``"relative"`` and/or ``"absolute"``, each a dict with ``"reports"`` (estimator ->
         :func:`pose_report`) and the per-sample arrays: ``true``, ``bin``, ``fourier``,
-        ``parabolic`` and ``index`` (views of each pair, or the view).
+        ``parabolic``, ``index`` (views of each pair, or the view) and ``score``, the
+        confidence score of each estimate (:func:`orbitnet.confidence.confidence_score`).
     """
     X = torch.as_tensor(orbits)
     az = as_angles(azimuths, "azimuths")

@@ -127,4 +127,5 @@ def evaluate_photos(
     protocol = _photo_protocol(estimator, root, names, obj.size, rel, pairs, ref_name, reference_azimuth, seed)
     views = _first_object_views(estimator, x, obj, az, elev, names)
     res = MeshEvaluation(reports=reports, protocol=protocol, relative=rel, absolute=ab, views=views)
+    res.add_confidence(estimator.calibration)
     return res.add_intervals(names, unit="objects", seed=seed)

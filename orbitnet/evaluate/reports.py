@@ -9,6 +9,7 @@ from typing import Any, Dict, Mapping, Sequence
 
 import numpy as np
 
+from ..confidence import ACCURATE_DEG, COVERAGES, FLIP_DEG, reliability, risk_coverage, uncalibrated
 from ..metric import METHODS, angular_error, as_angles, bin_index
 from ..stats import Interval, bootstrap_ci
 
@@ -21,6 +22,7 @@ __all__ = [
     "headline_intervals",
     "format_reports",
     "format_intervals",
+    "format_risk_coverage",
     "short_labels",
     "MeshEvaluation",
 ]
@@ -221,6 +223,9 @@ class MeshEvaluation:
     intervals : dict
         ``{task: {estimate: {key: Interval}}}`` (:func:`headline_intervals`) after
         :meth:`add_intervals`; empty before.
+    confidence : dict
+        After :meth:`add_confidence`: whether it is calibrated, the risk-coverage rows of each
+        task and estimate, and (calibrated) predicted against observed; empty before.
     """
 
     reports: Dict[str, Dict[str, Dict[str, float]]]
@@ -229,6 +234,40 @@ class MeshEvaluation:
     absolute: Dict[str, np.ndarray]
     views: Dict[str, Any] = field(default_factory=dict)
     intervals: Dict[str, Dict[str, Dict[str, Interval]]] = field(default_factory=dict)
+    confidence: Dict[str, Any] = field(default_factory=dict)
+
+    def add_confidence(self, calibration=None, coverages: Sequence[float] = COVERAGES):
+        """The confidence of every estimate (:mod:`orbitnet.confidence`) and each task's risk-coverage.
+
+        Adds ``confidence``, ``p_flip`` and ``likely_flip`` to the per-sample arrays of each task
+        (from their ``score``), and sets :attr:`confidence`: ``calibrated``, ``ranked_by``,
+        ``risk_coverage`` (``{task: {estimate: rows}}``, :func:`orbitnet.confidence.risk_coverage`:
+        the estimates ranked by their score, which the calibrated confidence only relabels) and,
+        calibrated, ``reliability`` (predicted against observed, Fourier estimate) and the
+        calibration's provenance. Returns ``self``.
+        """
+        summary: Dict[str, Any] = {
+            "calibrated": calibration is not None,
+            "ranked_by": "score log(A/K) (the calibrated confidence is monotone in it)",
+            "risk_coverage": {},
+        }
+        if calibration is not None:
+            summary["calibration"] = {k: v for k, v in calibration.provenance.items() if k not in ("meshes",)}
+            summary["reliability"] = {}
+        for task, data in (("absolute", self.absolute), ("relative", self.relative)):
+            if not data or "score" not in data:
+                continue
+            known = calibration is not None and task in calibration.maps
+            conf = calibration.predict(data["score"], task) if known else uncalibrated(data["score"], task)
+            data.update(confidence=conf.confidence, p_flip=conf.p_flip, likely_flip=conf.likely_flip)
+            kept = conf.confidence if known else None
+            summary["risk_coverage"][task] = {
+                m: risk_coverage(data[m], data["true"], data["score"], coverages, kept) for m in METHODS
+            }
+            if known:
+                summary["reliability"][task] = _reliability(conf, angular_error(data["fourier"], data["true"]))
+        self.confidence = summary
+        return self
 
     def add_intervals(self, cars: Sequence[str], unit: str = "cars", *, n_resamples: int = 2000, seed: int = 0):
         """Bootstrap intervals over cars of every headline figure (:func:`headline_intervals`),
@@ -287,7 +326,13 @@ class MeshEvaluation:
             + "; ".join(f"{k}: {TASK_LABELS[k].split(' ', 1)[1].strip('()')}" for k in ordered)
         )
         head = self.headline_table()
+        conf = self.confidence_table()
+        full = f"{full}\n\n{conf}" if conf else full
         return f"{head}\n\n{full}" if head else full
+
+    def confidence_table(self, estimate: str = "fourier") -> str:
+        """The risk-coverage rows of :meth:`add_confidence` (:func:`format_risk_coverage`); ``""`` before."""
+        return format_risk_coverage(self.confidence, estimate) if self.confidence.get("risk_coverage") else ""
 
     def per_mesh(self, estimate: str = "fourier") -> Dict[str, Dict[str, Dict[str, float]]]:
         """Reports of one estimator for each mesh: ``{mesh: {"relative": report, "absolute": report}}``.
@@ -324,12 +369,72 @@ class MeshEvaluation:
         ``{task: {estimate: {key: Interval.as_dict()}}}``) as plain JSON-able values (no
         per-sample arrays)."""
         doc = {"protocol": self.protocol, "reports": self.reports, "per_mesh": self.per_mesh()}
+        if self.confidence:
+            doc["confidence"] = self.confidence
         if self.intervals:
             doc["intervals"] = {
                 task: {m: {k: iv.as_dict() for k, iv in per.items()} for m, per in by.items()}
                 for task, by in self.intervals.items()
             }
         return doc
+
+
+def _reliability(conf, err: np.ndarray) -> Dict[str, Any]:
+    """Predicted against observed for calibrated confidences ``conf`` of estimates with errors ``err``."""
+    ok, flip = err <= ACCURATE_DEG, err > FLIP_DEG
+    flagged = np.asarray(conf.likely_flip, bool)
+    return {
+        "mean_confidence": float(np.mean(conf.confidence)),
+        "observed_accurate": float(np.mean(ok)),
+        "mean_p_flip": float(np.mean(conf.p_flip)),
+        "observed_flip": float(np.mean(flip)),
+        "likely_flips": int(flagged.sum()),
+        "flips_among_likely": float(np.mean(flip[flagged])) if flagged.any() else None,
+        "accurate": reliability(conf.confidence, ok),
+        "flip": reliability(conf.p_flip, flip),
+    }
+
+
+def format_risk_coverage(summary: Mapping[str, Any], estimate: str = "fourier") -> str:
+    """A text table of :meth:`MeshEvaluation.add_confidence`'s risk-coverage rows of one estimate,
+    with a line saying whether (and on what) the confidence is calibrated."""
+    rc = summary.get("risk_coverage") or {}
+    if not rc:
+        raise ValueError("no risk-coverage rows to format")
+    calibrated = summary.get("calibrated")
+    head = f"{'risk-coverage (' + estimate + ')':<26} {'coverage':>8} {'n':>7} {'acc-36':>7} {'<=5°':>7} {'flips':>7}"
+    head += f" {'min conf':>8}" if calibrated else ""
+    lines = [head, "-" * len(head)]
+    for task, by in rc.items():
+        for row in by[estimate]:
+            cells = f"{TASKS_SHORT.get(task, task):<26} {100 * row['coverage']:>7.0f}% {row['n']:>7d}"
+            cells += "".join(f" {100 * row[k]:>6.1f}%" for k in ("accuracy_36", "within_5", "opposite"))
+            if calibrated and "min_confidence" in row:
+                cells += f" {100 * row['min_confidence']:>7.1f}%"
+            lines.append(cells)
+    if calibrated:
+        cal = summary.get("calibration", {})
+        split = cal.get("split") or {}
+        lines.append(
+            f"the most confident first; confidence = P(error <= {ACCURATE_DEG:g}°) calibrated on the val families of "
+            f"{split.get('name', '?')} ({cal.get('date', 'undated')}, backgrounds {cal.get('backgrounds', '?')})"
+        )
+        for task, r in summary.get("reliability", {}).items():
+            lines.append(
+                f"{task}: mean confidence {100 * r['mean_confidence']:.1f}% (observed within {ACCURATE_DEG:g}°: "
+                f"{100 * r['observed_accurate']:.1f}%), mean P(flip) {100 * r['mean_p_flip']:.1f}% (observed "
+                f"{100 * r['observed_flip']:.1f}%), {r['likely_flips']} flagged as likely flips"
+            )
+    else:
+        lines.append(
+            "the most confident first, ranked by the UNCALIBRATED score log(A/K): the model carries no "
+            "calibration (`orbitnet calibrate`), so no confidence is printed"
+        )
+    return "\n".join(lines)
+
+
+#: Short task names of the risk-coverage table.
+TASKS_SHORT = {"absolute": "absolute (vs reference)", "relative": "relative (pairs)"}
 
 
 def short_labels(names: Sequence[str]) -> Dict[str, str]:
