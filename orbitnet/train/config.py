@@ -51,6 +51,7 @@ RESUME_OVERRIDABLE = frozenset(
         "workers",
         "shape_jitter",
         "color_shuffle",
+        "mesh_memory",
         "lr",
         "val_meshes",
         "val_every",
@@ -80,6 +81,7 @@ SHIPPED_MODEL = "<shipped model>"
 #: split check (their defaults would otherwise change an old run's data).
 BEFORE_THE_FIELD = {
     "max_triangles": 0,
+    "mesh_memory": 0,
     "split": "none",
     "antialias": "ssaa2",
     "memory_format": "contiguous",
@@ -208,6 +210,13 @@ class TrainConfig:
         simplified at import (``Renderer.load(max_triangles=...)``); 0 turns it off. The default,
         8000, leaves every built-in and TORCS car as it is and speeds up heavy meshes 2.4-5.3x
         (BENCHMARKS.md, *Triangle budgets*).
+    mesh_memory : int
+        Byte budget, in MiB, of the meshes each rendering process keeps loaded
+        (:class:`orbitnet.mesh_pool.MeshPool`): beyond it the least recently used are unloaded
+        and reloaded (from the import cache) when drawn again, with the same pixels, so a data
+        set larger than memory trains in bounded memory. It must hold one batch's meshes at
+        once. 0: no byte limit. The default, 1024, holds every built-in and TORCS car many
+        times over (docs/training.md, *Data sets larger than memory*). May change on ``--resume``.
     split : str
         The split file (``orbitnet.splits``, e.g. ``"cars-v1"``) whose val and test families
         training refuses in ``meshes`` (and whose train and test families it refuses in
@@ -373,6 +382,14 @@ class TrainConfig:
         "data",
         "triangle budget of each mesh file: heavier meshes are simplified at import, 0 turns it off",
         metavar="N",
+        min=0,
+    )
+    mesh_memory: int = _option(
+        1024,
+        "data",
+        "MiB of loaded meshes each rendering process keeps: beyond it the least recently used are "
+        "unloaded and reloaded when drawn again (same pixels); 0: no limit",
+        metavar="MB",
         min=0,
     )
     split: str = _option(

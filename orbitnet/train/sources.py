@@ -80,6 +80,7 @@ def make_data(config: TrainConfig, model_config: OrbitNetConfig, dist: DistInfo 
         augment=config.augment_options(),
         size=model_config.image_size,
         max_triangles=config.max_triangles or None,
+        mesh_memory=config.mesh_memory or None,
         **common,
     )
     check_protocol(
