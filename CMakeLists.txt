@@ -100,6 +100,7 @@ add_library(orbit_render STATIC
   renderer/src/memory_limit.cpp
   renderer/src/mesh.cpp
   renderer/src/mesh_files.cpp
+  renderer/src/mesh_transform.cpp
   renderer/src/render_checks.cpp
   renderer/src/renderer.cpp
   renderer/src/sha256.cpp

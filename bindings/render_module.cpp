@@ -10,6 +10,7 @@
 
 #include "orbit/check.hpp"
 #include "orbit/mesh_files.hpp"
+#include "orbit/mesh_transform.hpp"
 #include "orbit/renderer.hpp"
 
 namespace py = pybind11;
@@ -87,6 +88,18 @@ MeshData mesh_from_arrays(carray<float> vertices, carray<int64_t> faces, py::obj
 
 std::vector<float> floats(carray<float> a) { return std::vector<float>(a.data(), a.data() + a.size()); }
 
+/// A deformation from its five stretches (front_overhang, rear_overhang, wheelbase, roof, taper;
+/// none for no stretch) and the mirror flag; the core checks the ranges.
+MeshDeformation deformation(const std::vector<float>& stretch, bool mirror) {
+    ORBIT_CHECK_ARG(stretch.empty() || stretch.size() == 5,
+                    "deform needs 5 values (front_overhang, rear_overhang, wheelbase, roof, taper), got ", stretch.size());
+    MeshDeformation d;
+    if (!stretch.empty()) d = {stretch[0], stretch[1], stretch[2], stretch[3], stretch[4]};
+    d.mirror = mirror;
+    check_deformation(d);
+    return d;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_render, m) {
@@ -148,7 +161,8 @@ PYBIND11_MODULE(_render, m) {
              [](Renderer& r, const std::string& path, const std::string& helper, bool isolate,
                 const std::string& up, const std::string& forward, bool normalize, double timeout,
                 size_t max_memory_mb, std::optional<long long> max_triangles, const std::string& cache_dir,
-                unsigned long long cache_max_bytes) {
+                unsigned long long cache_max_bytes, const std::vector<float>& deform, bool mirror) {
+                 const MeshDeformation d = deformation(deform, mirror);  // before the (slow) import
                  ImportOptions io;
                  io.up = up;
                  io.forward = forward;
@@ -165,17 +179,19 @@ PYBIND11_MODULE(_render, m) {
                  {
                      py::gil_scoped_release release;
                      mesh = load_mesh(path, io);
+                     deform_mesh(mesh, d, io.normalize);
                      handle = r.add_mesh(mesh);
                  }
                  return mesh_result(handle, mesh);
              },
              py::arg("path"), py::arg("helper"), py::arg("isolate"), py::arg("up"), py::arg("forward"),
              py::arg("normalize"), py::arg("timeout"), py::arg("max_memory_mb"), py::arg("max_triangles"),
-             py::arg("cache_dir"), py::arg("cache_max_bytes"))
+             py::arg("cache_dir"), py::arg("cache_max_bytes"), py::arg("deform"), py::arg("mirror"))
         .def("add_mesh",
              [](Renderer& r, carray<float> vertices, carray<int64_t> faces, py::object colors, py::object uvs,
                 py::object texture, const std::string& name, const std::string& up, const std::string& forward,
-                bool normalize) {
+                bool normalize, const std::vector<float>& deform, bool mirror) {
+                 const MeshDeformation d = deformation(deform, mirror);
                  MeshData mesh = mesh_from_arrays(vertices, faces, colors, uvs, texture, name);
                  uint32_t handle = 0;
                  {
@@ -186,6 +202,7 @@ PYBIND11_MODULE(_render, m) {
                          io.forward = forward;
                          io.normalize = normalize;
                          prepare_mesh(mesh, io, name);
+                         deform_mesh(mesh, d, normalize);
                      } catch (const RenderError& e) {
                          throw ArgumentError(e.what());  // arrays are arguments: ValueError
                      }
@@ -194,7 +211,8 @@ PYBIND11_MODULE(_render, m) {
                  return mesh_result(handle, mesh);
              },
              py::arg("vertices"), py::arg("faces"), py::arg("colors"), py::arg("uvs"), py::arg("texture"),
-             py::arg("name"), py::arg("up"), py::arg("forward"), py::arg("normalize"))
+             py::arg("name"), py::arg("up"), py::arg("forward"), py::arg("normalize"), py::arg("deform"),
+             py::arg("mirror"))
         .def("unload", &Renderer::unload, py::arg("handle"))
         .def("has_mesh", &Renderer::has_mesh, py::arg("handle"))
         .def("memory_needed", &Renderer::memory_needed, py::arg("views"))

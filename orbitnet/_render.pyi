@@ -34,6 +34,8 @@ class Renderer:
         max_triangles: int | None,
         cache_dir: str,
         cache_max_bytes: int,
+        deform: list[float],
+        mirror: bool,
     ) -> tuple[int, list[str], int, int]: ...
     def add_mesh(
         self,
@@ -46,6 +48,8 @@ class Renderer:
         up: str,
         forward: str,
         normalize: bool,
+        deform: list[float],
+        mirror: bool,
     ) -> tuple[int, list[str], int, int]: ...
     def unload(self, handle: int) -> None: ...
     def has_mesh(self, handle: int) -> bool: ...

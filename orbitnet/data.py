@@ -35,6 +35,7 @@ from .augment import Augment, augmented_batch
 from .backgrounds import BackgroundPool, composite_batch
 from .batch import OrbitBatch
 from .constants import IMAGE_SUFFIXES, MESH_SUFFIXES, PAPER_ELEVATIONS, SKIMAGE_PHOTOS
+from .geometry_aug import GeometryAug
 from .inputs import fit_square
 from .io import as_elevations, find_meshes, read_image, read_rgb
 from .mesh_pool import MeshPool, skipping_mesh
@@ -158,6 +159,20 @@ def _mesh_sources(meshes) -> list:
     return sources
 
 
+def _check_fractions(closed: dict, half_open: dict, open_: dict) -> None:
+    """LiveOrbitData's options within [0, 1] (``closed``), [0, 1) (``half_open``) and (0, 1)
+    (``open_``); ValueError naming one."""
+    for name, v in closed.items():
+        if not 0.0 <= v <= 1.0:
+            raise ValueError(f"{name} must be within [0, 1], got {v}")
+    for name, v in half_open.items():
+        if not 0.0 <= v < 1.0:
+            raise ValueError(f"{name} must be within [0, 1), got {v}")
+    for name, v in open_.items():
+        if not 0.0 < v < 1.0:
+            raise ValueError(f"{name} must be within (0, 1), got {v}")
+
+
 class LiveOrbitData(_PairStream):
     """Pairs rendered on demand from meshes (procedural cars by default).
 
@@ -215,6 +230,13 @@ class LiveOrbitData(_PairStream):
         its options): greyscale, hue, contrast and brightness per pair on inputs and targets
         alike; camera distance and field of view, box jitter, truncation, occluders, blur,
         noise and JPEG on the inputs only. None (default): off, nothing drawn.
+    deform, mirror, deform_variants : float, float, int
+        Geometric augmentation of the real meshes (``meshes``, not the procedural cars;
+        :class:`orbitnet.geometry_aug.GeometryAug`): each has ``deform_variants`` shapes, the
+        first as it is and the others with overhangs, wheelbase, roof and taper stretched by up
+        to ``deform / 2`` (:class:`orbitnet.render.Deformation`, drawn from ``seed`` and the
+        mesh's index), and a pair's car is the mirror image with probability ``mirror``; in the
+        canonical frame, so the azimuths stay exact. 0 (default): off, nothing drawn.
     seed, rank, world_size : int
         The stream is a function of these only.
     backend, device, antialias :
@@ -256,6 +278,9 @@ class LiveOrbitData(_PairStream):
         shape_jitter: float = 0.0,
         color_shuffle: float = 0.0,
         augment: Augment | Mapping[str, float] | None = None,
+        deform: float = 0.0,
+        mirror: float = 0.0,
+        deform_variants: int = 4,
         seed: int = 0,
         rank: int = 0,
         world_size: int = 1,
@@ -273,22 +298,15 @@ class LiveOrbitData(_PairStream):
         if not isinstance(size, (int, np.integer)) or size < 8:
             raise ValueError(f"size must be an integer >= 8, got {size!r}")
         self.elevations = np.asarray(as_elevations(elevations), dtype=np.float64)
-        for name, v in (
-            ("background_prob", background_prob),
-            ("lighting_jitter", lighting_jitter),
-            ("color_shuffle", color_shuffle),
-        ):
-            if not 0.0 <= v <= 1.0:
-                raise ValueError(f"{name} must be within [0, 1], got {v}")
-        for name, v in (("color_jitter", color_jitter), ("shape_jitter", shape_jitter)):
-            if not 0.0 <= v < 1.0:
-                raise ValueError(f"{name} must be within [0, 1), got {v}")
+        _check_fractions(
+            dict(background_prob=background_prob, lighting_jitter=lighting_jitter, color_shuffle=color_shuffle),
+            dict(color_jitter=color_jitter, shape_jitter=shape_jitter),
+            dict(mesh_share=mesh_share),
+        )
         if procedural is None:
             procedural = 256 if meshes is None else 0
         if isinstance(procedural, bool) or not isinstance(procedural, (int, np.integer)) or procedural < 0:
             raise ValueError(f"procedural must be a non-negative integer, got {procedural!r}")
-        if not 0.0 < mesh_share < 1.0:
-            raise ValueError(f"mesh_share must be within (0, 1), got {mesh_share}")
         self.sources = _mesh_sources(meshes)
         self.mesh_names = [str(s) if isinstance(s, Path) else getattr(s, "name", "mesh") for s in self.sources]
         self.n_files = len(self.sources)
@@ -305,13 +323,13 @@ class LiveOrbitData(_PairStream):
             raise ValueError(
                 f"cache must be an integer >= {at_once} (the meshes one batch may use at once), got {cache!r}"
             )
-        self.mesh_share = float(mesh_share)
-        self.size, self.continuous = int(size), bool(continuous)
+        self.size, self.continuous, self.mesh_share = int(size), bool(continuous), float(mesh_share)
         self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
         self.background_prob = float(background_prob)
         self.lighting_jitter, self.color_jitter = float(lighting_jitter), float(color_jitter)
         self.shape_jitter, self.color_shuffle = float(shape_jitter), float(color_shuffle)
         self.augment = Augment.make(augment)
+        self.geometry = GeometryAug(deform, mirror, deform_variants)
         self.backend, self.device = backend, device
         self.antialias, self.supersample, self.max_triangles = antialias, supersample, max_triangles
         self.cache_size, self.up, self.forward = int(cache), up, forward
@@ -320,8 +338,7 @@ class LiveOrbitData(_PairStream):
         ):
             raise ValueError(f"mesh_memory must be a positive number of MiB or None (no limit), got {mesh_memory!r}")
         self.mesh_memory = None if mesh_memory is None else int(mesh_memory)
-        self._renderer = None
-        self._pid = None
+        self._renderer = self._pid = None
 
     def _procedural_seed(self, i: int) -> int:
         return int(np.random.SeedSequence([self.seed, 7919, i]).generate_state(1)[0])
@@ -345,8 +362,11 @@ class LiveOrbitData(_PairStream):
             make = builtin.procedural_car if self.procedural_version == 1 else builtin.procedural_car_v2
             sources = [make(self._procedural_seed(s[1])) if isinstance(s, tuple) else s for s in self.sources]
             max_bytes = None if self.mesh_memory is None else self.mesh_memory * 2**20
+            pool_renderer, sources = self.geometry.pool(
+                self._renderer, sources, self.n_files, self.seed, self.up, self.forward, self.max_triangles
+            )  # with geometric augmentation: the variants of the real meshes
             self._cache = MeshPool(
-                self._renderer, sources, self.cache_size, self.up, self.forward, self.max_triangles, max_bytes
+                pool_renderer, sources, self.cache_size, self.up, self.forward, self.max_triangles, max_bytes
             )
         return self._renderer
 
@@ -368,7 +388,7 @@ class LiveOrbitData(_PairStream):
                 )
             else:
                 i = int(rng.integers(len(self.sources)))
-            ref = self._cache.get(i)
+            ref = self._cache.get(self.geometry.pick(i, rng, self.n_files))
             if ref is not None:
                 refs.append(ref)
         return refs

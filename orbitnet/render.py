@@ -43,6 +43,7 @@ __all__ = [
     "Renderer",
     "MeshRef",
     "Lighting",
+    "Deformation",
     "RenderError",
     "RenderWarning",
     "composite",
@@ -101,6 +102,57 @@ class MeshRef:
 MeshLike = Union[MeshRef, int]
 
 
+@dataclass(frozen=True)
+class Deformation:
+    """A smooth change of a car body's proportions, and its mirror image: geometric augmentation.
+
+    Applied in the mesh's canonical frame (front +x, left +y, up +z), before the turntable turn,
+    so a view at azimuth ``a`` is still the view of a car whose front faces the camera at
+    ``a = 0``: azimuth labels stay exact. Regions are fractions of the bounding box (``u`` from
+    the rear, 0, to the front, 1; ``v`` from the ground, 0, to the roof, 1); each stretch is
+    within [-0.5, 0.5] and 0 leaves its region as it was (``orbit::MeshDeformation`` in
+    renderer/include/orbit/mesh_transform.hpp; training: docs/training.md).
+
+    Attributes
+    ----------
+    front_overhang, rear_overhang, wheelbase : float
+        Relative stretch along the length of the part ahead of the front wheels (``u > 0.88``),
+        behind the rear wheels (``u < 0.12``) and between the wheels (``0.32 < u < 0.68``),
+        blended smoothly; where typical wheels sit the body only moves.
+    roof : float
+        Relative stretch of the height above ``v = 0.5..0.65``: + raises the roof line.
+    taper : float
+        The width shrinks towards the roof by ``taper`` (tumblehome); negative widens the top.
+    mirror : bool
+        Swap the car's left and right (``y -> -y``), faces rewound and normals kept outward. A
+        view of the mirror image at azimuth ``a`` is the horizontally flipped view of the
+        original at ``-a`` (with a light in the x-z plane).
+    """
+
+    front_overhang: float = 0.0
+    rear_overhang: float = 0.0
+    wheelbase: float = 0.0
+    roof: float = 0.0
+    taper: float = 0.0
+    mirror: bool = False
+
+
+def _deform_args(deform) -> tuple[list[float], bool]:
+    """load's and add_mesh's ``deform`` as the binding's (stretches, mirror); the core checks ranges."""
+    if deform is None:
+        return [], False
+    if isinstance(deform, Mapping):
+        known = {f.name for f in fields(Deformation)}
+        if set(deform) - known:
+            raise ValueError(f"unknown deform keys {sorted(set(deform) - known)}; known: {sorted(known)}")
+        deform = Deformation(**deform)
+    if not isinstance(deform, Deformation):
+        raise ValueError(f"deform must be a Deformation, a mapping or None, got {type(deform).__name__}")
+    names = ("front_overhang", "rear_overhang", "wheelbase", "roof", "taper")
+    stretch = [render_args.number(name, getattr(deform, name)) for name in names]
+    return ([] if not any(stretch) else stretch), render_args.flag("mirror", deform.mirror)
+
+
 def import_helper_path() -> str:
     """Path of the ``orbit_import`` executable that isolates assimp in a child process.
 
@@ -145,6 +197,15 @@ def _import_cache(cache) -> tuple[str, int]:
         return "", 1
     folder, max_bytes = _render.import_cache_settings()
     return (folder if cache is True else render_args.folder("cache", cache)), max_bytes
+
+
+def _import_limits(timeout, max_memory_mb) -> tuple[float, int]:
+    """load's ``timeout`` and ``max_memory_mb`` as the binding's; the timeout's value is the core's rule."""
+    if not isinstance(timeout, (int, float)):
+        raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
+    if isinstance(max_memory_mb, bool) or not isinstance(max_memory_mb, (int, np.integer)) or max_memory_mb < 0:
+        raise ValueError(f"max_memory_mb must be a non-negative integer, got {max_memory_mb!r}")
+    return float(timeout), int(max_memory_mb)
 
 
 def library_versions() -> dict[str, str]:
@@ -333,6 +394,7 @@ class Renderer:
         max_memory_mb: int = 4096,
         max_triangles: int | None = None,
         cache: bool | str | os.PathLike = True,
+        deform: Deformation | Mapping | None = None,
     ) -> MeshRef:
         """Import a mesh file with assimp, normalise it and upload it.
 
@@ -366,6 +428,9 @@ class Renderer:
             path that folder, ``False`` none. A hit gives the import's mesh byte for byte; stale
             entries are rebuilt, damaged ones with a :class:`RenderWarning`; an unusable folder
             warns and imports without it (docs/renderer.md, "The import cache").
+        deform : Deformation or mapping, optional
+            Proportions changed and/or mirrored (:class:`Deformation`) after the import, which
+            the import cache holds as the file has it. ``None``: as it is.
 
         Returns
         -------
@@ -379,15 +444,10 @@ class Renderer:
             and the material colour is used.
         ValueError
             Bad ``up``/``forward``/``timeout``, a ``max_triangles`` that is not a positive
-            integer, or ``max_triangles`` in a build without meshoptimizer.
+            integer, ``max_triangles`` in a build without meshoptimizer, or a bad ``deform``.
         """
         self._check_process()
         path = os.fspath(path)
-        if not isinstance(timeout, (int, float)):  # its value is the core's rule
-            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
-        if isinstance(max_memory_mb, bool) or not isinstance(max_memory_mb, (int, np.integer)) or max_memory_mb < 0:
-            raise ValueError(f"max_memory_mb must be a non-negative integer, got {max_memory_mb!r}")
-        cache_dir, cache_max_bytes = _import_cache(cache)
         result = self._impl.load(
             path,
             import_helper_path(),
@@ -395,11 +455,10 @@ class Renderer:
             str(up),
             str(forward),
             render_args.flag("normalize", normalize),
-            float(timeout),
-            int(max_memory_mb),
+            *_import_limits(timeout, max_memory_mb),
             render_args.triangle_budget(max_triangles),
-            cache_dir,
-            cache_max_bytes,
+            *_import_cache(cache),
+            *_deform_args(deform),
         )
         return self._ref(result, path)
 
@@ -415,6 +474,7 @@ class Renderer:
         normalize: bool = True,
         up: str = "+z",
         forward: str = "+x",
+        deform: Deformation | Mapping | None = None,
     ) -> MeshRef:
         """Upload a mesh given as numpy arrays (procedural meshes, tests).
 
@@ -431,6 +491,8 @@ class Renderer:
             Texture coordinates, OpenGL convention: (0, 0) is the bottom-left of the texture.
         texture : array_like, uint8, shape (H, W, 3) or (H, W, 4), optional
             Row 0 is the top of the image. Requires ``uvs``.
+        deform : Deformation or mapping, optional
+            See :meth:`load`.
 
         Returns
         -------
@@ -442,6 +504,7 @@ class Renderer:
         c = render_args.vertex_colors(colors, v.shape[0])
         uv = render_args.vertex_uvs(uvs, v.shape[0], name)
         t = render_args.mesh_texture(texture, uv is not None)
+        stretch, mirror = _deform_args(deform)
         result = self._impl.add_mesh(
             v.astype(np.float32),
             f.astype(np.int64),
@@ -452,11 +515,13 @@ class Renderer:
             str(up),
             str(forward),
             render_args.flag("normalize", normalize),
+            stretch,
+            mirror,
         )
         return self._ref(result, str(name))
 
-    def add(self, mesh, *, normalize: bool = True) -> MeshRef:
-        """Upload an :class:`orbitnet.meshes.Mesh` (built-in and procedural meshes)."""
+    def add(self, mesh, *, normalize: bool = True, deform: Deformation | Mapping | None = None) -> MeshRef:
+        """Upload an :class:`orbitnet.meshes.Mesh` (built-in and procedural meshes); ``deform``: see :meth:`load`."""
         missing = [a for a in ("vertices", "faces", "colors", "uvs", "texture", "name") if not hasattr(mesh, a)]
         if missing:
             raise ValueError(
@@ -464,7 +529,14 @@ class Renderer:
                 f"(no {', '.join(missing)}); use add_mesh() for arrays and load() for files"
             )
         return self.add_mesh(
-            mesh.vertices, mesh.faces, mesh.colors, mesh.uvs, mesh.texture, name=mesh.name, normalize=normalize
+            mesh.vertices,
+            mesh.faces,
+            mesh.colors,
+            mesh.uvs,
+            mesh.texture,
+            name=mesh.name,
+            normalize=normalize,
+            deform=deform,
         )
 
     def unload(self, mesh: MeshLike) -> None:

@@ -52,6 +52,9 @@ RESUME_OVERRIDABLE = frozenset(
         "shape_jitter",
         "color_shuffle",
         "mesh_memory",
+        "deform",
+        "mirror",
+        "deform_variants",
         "lr",
         "val_meshes",
         "val_every",
@@ -236,6 +239,12 @@ class TrainConfig:
         Live rendering's colour augmentation in [0, 1]: the probability that a pair's object has
         its RGB channels reordered (:func:`orbitnet.data.shuffle_channels`); 0 turns it off.
         May change on ``--resume``.
+    deform, mirror, deform_variants : float, float, int
+        Geometric augmentation of the ``meshes`` cars (:class:`orbitnet.geometry_aug.GeometryAug`):
+        ``deform_variants`` shapes per car, the first as it is and the others with overhangs,
+        wheelbase, roof and taper stretched by up to ``deform / 2``, and the mirror image of a
+        pair's car with probability ``mirror``; azimuths stay exact. 0: off. May change on
+        ``--resume``.
     val_meshes : str or None
         Folder of held-out meshes for validation during training: every ``val_every`` steps
         and at the end, relative pose over pairs of ``val_views`` test views per mesh and
@@ -444,6 +453,21 @@ class TrainConfig:
         "shading (default: {default}, off; may change on --resume)",
         metavar="P",
     )
+    deform: float = _option(
+        0.0,
+        "data",
+        "geometric augmentation of the --meshes cars: --deform-variants shapes per car, the first "
+        "as it is, the others with overhangs, wheelbase, roof height and taper stretched by up to "
+        "D/2 (default: {default}, off)",
+        metavar="D",
+    )
+    mirror: float = _option(
+        0.0,
+        "data",
+        "probability that a pair's --meshes car is its mirror image, left and right swapped (default: {default}, off)",
+        metavar="P",
+    )
+    deform_variants: int = _option(4, "data", "shapes per --meshes car with --deform", metavar="N", min=1)
     val_meshes: Optional[str] = _option(
         None,
         "validation",
@@ -503,9 +527,12 @@ class TrainConfig:
         if self.augment and self.dataset is not None:
             raise ValueError("augment applies to live rendering, but a static dataset was given")
         from ..augment import Augment  # torch, only once a config is built
+        from ..geometry_aug import GeometryAug
         from ..splits import available_splits
 
         Augment.make(self.augment_options())  # names and ranges checked where they are defined
+        if GeometryAug(self.deform, self.mirror, self.deform_variants).active and self.dataset is not None:
+            raise ValueError("deform and mirror apply to live rendering, but a static dataset was given")
 
         if self.split != "none" and self.split not in available_splits():
             raise ValueError(

@@ -38,6 +38,9 @@ _LIVE_OPTIONS = (
     "mesh_share",
     "shape_jitter",
     "color_shuffle",
+    "deform",
+    "mirror",
+    "deform_variants",
     "elevations",
     "antialias",
 )
