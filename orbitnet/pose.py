@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from . import checkpoints
 from .checkpoints import (
     DEFAULT_MODEL,
     CheckpointError,
@@ -396,7 +397,7 @@ def _file_calibration(path: Union[str, os.PathLike, None], model: OrbitNet) -> O
     """The ``"calibration"`` entry of the model file at ``path`` (``None``: the shipped model), when
     it was fitted for ``model``'s weights; None when there is none (or, with a warning, when it
     belongs to other weights)."""
-    p = Path(DEFAULT_MODEL) if path is None else checkpoint_path(path)
+    p = Path(checkpoints.DEFAULT_MODEL) if path is None else checkpoint_path(path)  # as load_model reads it
     state = read_file(p)
     entry = state.get("calibration") if isinstance(state, dict) else None
     if entry is None:

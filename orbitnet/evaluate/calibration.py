@@ -17,9 +17,9 @@ import os
 from pathlib import Path
 from typing import Optional, Sequence, Tuple
 
+from .. import checkpoints
 from .._version import __version__
 from ..checkpoints import (
-    DEFAULT_MODEL,
     MODEL_FORMAT,
     checkpoint_path,
     is_training_checkpoint,
@@ -161,7 +161,7 @@ def write_calibrated_model(model, calibration: Calibration, out) -> Path:
         When ``model`` is not a model file (a training checkpoint: export it first), when the
         calibration was fitted for other weights, or when ``out`` is a folder or a training checkpoint.
     """
-    src = Path(DEFAULT_MODEL) if model is None else checkpoint_path(model)
+    src = Path(checkpoints.DEFAULT_MODEL) if model is None else checkpoint_path(model)
     state = read_file(src)
     if not isinstance(state, dict) or state.get("format") != MODEL_FORMAT:
         raise ValueError(
