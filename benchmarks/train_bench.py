@@ -12,8 +12,9 @@ Prints samples/s (pairs per second) for both and their ratio; the issue's target
 least 0.95x memory. ``--json OUT`` writes the figures.
 
 It also prints where the time goes: the CPU time of one training step (cores busy during the
-memory run x its seconds a step) and of rendering one batch (``LiveOrbitData.make_batch`` in
-this process after the runs, one torch thread as in a DataLoader worker). When the memory run
+memory run x its seconds a step) and of making one batch (``LiveOrbitData.make_batch`` in this
+process after the runs, one torch thread as in a DataLoader worker), split into render,
+backgrounds, composite, augment and other (``--batch-cpu`` below). When the memory run
 already keeps every core busy, live training cannot beat ``step / (step + batch)`` of the memory
 figure however the work overlaps: that bound is printed next to the measured ratio.
 
@@ -30,18 +31,33 @@ median over the rounds of baseline / variant, with the first losses of each from
 (how far its numbers move). The machine may be shared: read the ratios, not the times.
 
     .venv/bin/python benchmarks/train_bench.py --compare all --rounds 8 --steps 3
+
+``--batch-cpu`` measures instead the CPU time of one live batch (``make_batch``, one torch thread,
+``time.process_time``: all threads of this process, llvmpipe's included), split into render,
+backgrounds (the photo crops), composite, augment (``--augment`` options) and other, for this
+code and for the baseline: ``orbitnet/backgrounds.py`` as it was at commit ``BASELINE``, read
+from git and swapped in (the pool and ``composite_batch``), in alternating blocks of ``--steps``
+batches. It checks that both give the same bytes, and prints the CPU time of a training step and
+the ``step / (step + batch)`` bound of each (the step on one thread: its work, without the
+spinning of a second thread that a busy machine inflates). CPU time is less disturbed than wall
+time by other work on the machine, but not immune to it: read the ratios.
+
+    .venv/bin/python benchmarks/train_bench.py --batch-cpu --rounds 6 --steps 5
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import hashlib
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
+import types
 
 import torch
 
@@ -61,6 +77,13 @@ def parse_args():
         f"baseline, interleaved in this process (comma list of {', '.join(VARIANTS)}, or 'all')",
     )
     p.add_argument("--rounds", type=int, default=7, help="alternating rounds of --compare (default 7)")
+    p.add_argument(
+        "--batch-cpu",
+        action="store_true",
+        help="instead: the CPU time of one live batch by part, this code against the baseline, interleaved",
+    )
+    p.add_argument("--augment", default="", help="NAME=STRENGTH,... of the live data (orbitnet.augment.Augment)")
+    p.add_argument("--backgrounds", help="folder of background photographs (default: scikit-image's)")
     return p.parse_args()
 
 
@@ -102,18 +125,161 @@ def timed_run(data, steps: int, warmup: int, batch_size: int, workers: int, pres
     return steps * batch_size / seconds, wait, cores, seconds / steps
 
 
-def batch_cpu_seconds(data, batches: int = 10) -> float:
-    """CPU seconds (all threads of this process, llvmpipe's included) to make one batch."""
+def batch_cpu_seconds(data, batches: int = 10) -> tuple[float, dict]:
+    """CPU seconds (all threads of this process, llvmpipe's included) to make one batch, and
+    those of each part of it (:data:`PARTS`)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # as in a DataLoader worker
     try:
         data.make_batch(0)  # the renderer and the first meshes
-        cpu = time.process_time()
-        for i in range(1, batches + 1):
-            data.make_batch(i)
-        return (time.process_time() - cpu) / batches
+        clock = PartClock()
+        with clock.timing(data):
+            for i in range(1, batches + 1):
+                data.make_batch(i)
+        return sum(clock.seconds.values()) / batches, {k: v / batches for k, v in clock.seconds.items()}
     finally:
         torch.set_num_threads(threads)
+
+
+# -- the CPU time of one live batch, by part --------------------------------------------------
+
+#: The parts of ``LiveOrbitData.make_batch`` that ``--batch-cpu`` times (each exclusive of the others).
+PARTS = ("render", "backgrounds", "composite", "augment", "other")
+#: The commit whose ``orbitnet/backgrounds.py`` is ``--batch-cpu``'s baseline: the crops and the
+#: compositing before they were made cheaper (issue 15, section 3).
+BASELINE = "1766d432389f57bb96e998ec50a203a58d3f1edd"
+
+
+class PartClock:
+    """Exclusive CPU seconds of the parts of ``make_batch``, from wrappers around the functions
+    that do them: time inside a wrapped call is its part's, less that of wrapped calls inside it."""
+
+    def __init__(self):
+        self.seconds = dict.fromkeys(PARTS, 0.0)
+        self._stack: list[str] = []
+        self._mark = 0.0
+
+    def wrap(self, fn, part: str):
+        def timed(*args, **kwargs):
+            now = time.process_time()
+            if self._stack:
+                self.seconds[self._stack[-1]] += now - self._mark
+            self._stack.append(part)
+            self._mark = now
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                now = time.process_time()
+                self.seconds[self._stack.pop()] += now - self._mark
+                self._mark = now
+
+        return timed
+
+    @contextlib.contextmanager
+    def timing(self, data):
+        """``data``'s batches timed by part: its methods and the modules' compositing wrapped."""
+        import orbitnet.augment
+        import orbitnet.data
+
+        patched = [
+            (data, "make_batch", "other"),
+            (data, "_render", "render"),
+            (data, "_background_crops", "backgrounds"),
+            (orbitnet.data, "composite_batch", "composite"),
+            (orbitnet.augment, "composite_batch", "composite"),
+            (orbitnet.data, "augmented_batch", "augment"),
+            (orbitnet.augment.Augment, "draw", "augment"),
+        ]
+        saved = [(obj, name, obj.__dict__.get(name)) for obj, name, _ in patched]
+        try:
+            for obj, name, part in patched:
+                setattr(obj, name, self.wrap(getattr(obj, name), part))
+            yield self
+        finally:
+            for obj, name, old in saved:
+                if old is None:
+                    delattr(obj, name)  # an instance's bound method: the class's again
+                else:
+                    setattr(obj, name, old)
+
+
+def baseline_backgrounds(commit: str = BASELINE) -> types.ModuleType:
+    """``orbitnet/backgrounds.py`` as it was at ``commit`` (read from git), as a module of the package."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    path = "orbitnet/backgrounds.py"
+    source = subprocess.run(
+        ["git", "show", f"{commit}:{path}"], cwd=root, capture_output=True, text=True, check=True
+    ).stdout
+    module = types.ModuleType("orbitnet._baseline_backgrounds")
+    module.__package__ = "orbitnet"  # its relative imports are the package's
+    exec(compile(source, f"{commit[:10]}:{path}", "exec"), module.__dict__)
+    return module
+
+
+@contextlib.contextmanager
+def _backgrounds_of(data, module, pool):
+    """``data`` cropping with ``pool`` and compositing with ``module.composite_batch``."""
+    import orbitnet.augment
+    import orbitnet.data
+
+    saved = data.backgrounds, orbitnet.data.composite_batch, orbitnet.augment.composite_batch
+    data.backgrounds = pool
+    orbitnet.data.composite_batch = orbitnet.augment.composite_batch = module.composite_batch
+    try:
+        yield
+    finally:
+        data.backgrounds, orbitnet.data.composite_batch, orbitnet.augment.composite_batch = saved
+
+
+def _folder(pool):
+    """The folder a pool was made from, None for scikit-image's photographs."""
+    return None if pool.source == "scikit-image photographs" else pool.source
+
+
+def _digest(batch) -> str:
+    m = hashlib.sha256()
+    for name in ("x1", "x2", "target1", "target2", "steps", "theta1", "theta2", "elevation", "pose_diff"):
+        m.update(getattr(batch, name).numpy().tobytes())
+    return m.hexdigest()
+
+
+def batch_cpu_by_part(data, rounds: int, batches: int) -> dict:
+    """CPU milliseconds of one batch by part for this code and the baseline, in alternating
+    blocks of ``batches`` (the same batch indices for both); raises if their bytes differ."""
+    import orbitnet.backgrounds
+
+    old = baseline_backgrounds()
+    impls = {
+        "baseline": (old, old.BackgroundPool(_folder(data.backgrounds))),
+        "current": (orbitnet.backgrounds, data.backgrounds),
+    }
+    seconds = {name: [] for name in impls}  # per block: dict of part -> seconds a batch
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # as in a DataLoader worker
+    try:
+        for r in range(-1, rounds):  # round -1: warm-up (renderer, meshes, photos decoded)
+            digests = {}
+            for name in ("baseline", "current") if r % 2 == 0 else ("current", "baseline"):
+                clock = PartClock()
+                with _backgrounds_of(data, *impls[name]), clock.timing(data):
+                    digests[name] = [_digest(data.make_batch(1 + g)) for g in range(batches)]
+                if r >= 0:
+                    seconds[name].append({k: v / batches for k, v in clock.seconds.items()})
+            if digests["baseline"] != digests["current"]:
+                raise SystemExit("train_bench --batch-cpu: this code's batches differ from the baseline's")
+    finally:
+        torch.set_num_threads(threads)
+    result = {}
+    for name, blocks in seconds.items():
+        result[name] = {k: 1000 * statistics.median(b[k] for b in blocks) for k in PARTS}
+        result[name]["total"] = 1000 * statistics.median(sum(b.values()) for b in blocks)
+    totals = [sum(b.values()) / sum(c.values()) for b, c in zip(seconds["baseline"], seconds["current"])]
+    result["speedup_median"], result["speedup_min"], result["speedup_max"] = (
+        statistics.median(totals),
+        min(totals),
+        max(totals),
+    )
+    return result
 
 
 # -- the cost of one training step under variants of the torch settings ----------------------
@@ -266,14 +432,59 @@ def run_compare(args, batch, mcfg) -> int:
     return 0
 
 
+def run_batch_cpu(args, batch, mcfg, live) -> int:
+    """``--batch-cpu``: print (and with ``--json`` write) the CPU time of a batch by part, this code
+    against the baseline, and of a training step."""
+    print(
+        f"train_bench --batch-cpu: preset {args.preset}, batch {args.batch_size} pairs, "
+        f"{mcfg.decode_views or mcfg.K} decoded views at {mcfg.image_size} pixels, augment {args.augment or 'off'}, "
+        f"backgrounds {live.backgrounds.source if live.backgrounds else 'none'}, {args.rounds} rounds of "
+        f"{args.steps} batches, baseline orbitnet/backgrounds.py of {BASELINE[:10]}, {os.cpu_count()} CPUs",
+        flush=True,
+    )
+    result = batch_cpu_by_part(live, args.rounds, args.steps)
+    # The step's work on one thread: with two, a busy machine's spinning threads inflate CPU time.
+    with tempfile.TemporaryDirectory() as tmp, _settings("threads1"):
+        trainer, b = step_trainer("baseline", batch, args.batch_size, args.preset, tmp)
+        train_steps(trainer, b, 2, "baseline")  # warm-up
+        cpu = time.process_time()
+        train_steps(trainer, b, args.steps, "baseline")
+        step_ms = 1000 * (time.process_time() - cpu) / args.steps
+    print("  CPU ms a batch: " + " ".join(f"{k:>11}" for k in (*PARTS, "total")) + "   bound")
+    for name in ("baseline", "current"):
+        r = result[name]
+        r["shared_core_bound"] = step_ms / (step_ms + r["total"])
+        cells = " ".join(f"{r[k]:11.1f}" for k in (*PARTS, "total"))
+        print(f"  {name:>14}: {cells}   {r['shared_core_bound']:.3f}")
+    print(
+        f"  baseline / current: {result['speedup_median']:.3f} a batch (blocks {result['speedup_min']:.3f}-"
+        f"{result['speedup_max']:.3f}); same bytes; CPU ms a training step {step_ms:.0f} on one thread "
+        f"(bound = step / (step + batch))",
+        flush=True,
+    )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(
+                {"preset": args.preset, "batch_size": args.batch_size, "step_cpu_ms": step_ms, **result}, f, indent=2
+            )
+    return 0
+
+
 def main() -> int:
     args = parse_args()
     from orbitnet.data import LiveOrbitData
     from orbitnet.model import OrbitNetConfig
 
     mcfg = OrbitNetConfig.preset(args.preset)
+    augment = dict((k, float(v)) for k, v in (kv.split("=") for kv in args.augment.split(",") if kv))
     live = LiveOrbitData(
-        batch_size=args.batch_size, K=mcfg.K, steps_per_batch=mcfg.decode_views, size=mcfg.image_size, seed=0
+        batch_size=args.batch_size,
+        K=mcfg.K,
+        steps_per_batch=mcfg.decode_views,
+        size=mcfg.image_size,
+        seed=0,
+        augment=augment,
+        backgrounds=args.backgrounds,
     )
     # The in-memory batch is one live batch of identical shapes, rendered in a DataLoader worker
     # so that this process starts no GL library before the live run's workers fork.
@@ -296,6 +507,8 @@ def main() -> int:
     )
     if args.compare:
         return run_compare(args, batch, mcfg)
+    if args.batch_cpu:
+        return run_batch_cpu(args, batch, mcfg, live)
     with tempfile.TemporaryDirectory() as tmp:
         print(
             f"train_bench: preset {args.preset} {list(mcfg.conv_widths)}, batch {args.batch_size} pairs, "
@@ -316,10 +529,11 @@ def main() -> int:
             flush=True,
         )
     # After the runs: rendering in this process no longer precedes a worker's fork.
-    step_cpu, batch_cpu = cores * step_s, batch_cpu_seconds(live)
+    (batch_cpu, parts), step_cpu = batch_cpu_seconds(live), cores * step_s
     bound = step_cpu / (step_cpu + batch_cpu)
     ratio = live_sps / memory
-    print(f"  CPU time: a training step {1000 * step_cpu:.0f} ms, rendering a batch {1000 * batch_cpu:.0f} ms")
+    split = ", ".join(f"{k} {1000 * v:.0f}" for k, v in parts.items())
+    print(f"  CPU time: a training step {1000 * step_cpu:.0f} ms, a batch {1000 * batch_cpu:.0f} ms ({split})")
     print(f"  live / memory = {ratio:.3f} (target >= 0.95); bound when the cores are shared: {bound:.3f}")
     if args.json:
         with open(args.json, "w") as f:
@@ -336,6 +550,7 @@ def main() -> int:
                     "memory_cores_busy": cores,
                     "step_cpu_s": step_cpu,
                     "batch_cpu_s": batch_cpu,
+                    "batch_cpu_parts_s": parts,
                     "shared_core_bound": bound,
                     "cpus": os.cpu_count(),
                 },
