@@ -11,7 +11,9 @@ one process, interleaved (A, B, A, B, ...), each row ``--rounds`` times:
 * ``import orbitnet._render`` of the build's module (loaded by its file), against
   ``python -c 'import numpy'`` (the module imports numpy);
 * shared libraries: ``ldd`` lines of each binary, and the libraries the started process had
-  mapped (``/proc/PID/maps`` read while it waits on its standard input).
+  mapped (``/proc/PID/maps`` read while it waits on its standard input);
+* with ``--loads``: ``Renderer.load(MESH, cache=False)`` in this process, isolated through each
+  build's ``orbit_import`` and in-process (the orbitnet this interpreter imports).
 
 Times are the median of the rounds (wall clock, ``time.perf_counter`` around ``subprocess.run``),
 resident memory the child's peak (``ru_maxrss`` from ``os.wait4``). On a busy machine read the
@@ -19,7 +21,7 @@ ratios between builds, not the absolute times.
 
 Usage::
 
-    python benchmarks/startup_bench.py --build before=DIR_A --build after=DIR_B [--mesh PATH] [--rounds 15]
+    python benchmarks/startup_bench.py --build before=DIR_A --build after=DIR_B [--mesh PATH] [--rounds 15] [--loads]
 """
 
 from __future__ import annotations
@@ -79,12 +81,35 @@ def import_module(build: Path) -> str:
     )
 
 
+def per_file_loads(builds: list[tuple[str, Path]], mesh: str, rounds: int) -> None:
+    """``Renderer.load(mesh, cache=False)`` in this process: isolated through each build's
+    ``orbit_import`` (the helper's wire format is the same in every build) and in-process."""
+    import orbitnet.render as render  # the orbitnet this interpreter imports (its module, its in-process path)
+
+    r = render.Renderer(size=64)
+    modes = [(f"isolated, {label} helper", str(d / "orbit_import")) for label, d in builds] + [("in-process", None)]
+    times: dict[str, list[float]] = {m: [] for m, _ in modes}
+    for _ in range(rounds):
+        for mode, helper in modes:
+            if helper:
+                render.import_helper_path = lambda h=helper: h  # Renderer.load asks for it on each call
+            start = time.perf_counter()
+            ref = r.load(mesh, isolate=helper is not None, cache=False)
+            times[mode].append(time.perf_counter() - start)
+            r.unload(ref)
+    base = statistics.median(times["in-process"])
+    print(f"Renderer.load({Path(mesh).name}, cache=False), {rounds} rounds interleaved, medians:")
+    for mode, v in times.items():
+        print(f"  {mode:28s} {statistics.median(v) * 1000:7.1f} ms ({statistics.median(v) / base:5.2f}x in-process)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build", action="append", required=True, metavar="LABEL=DIR")
     ap.add_argument("--mesh", default=str(DEFAULT_MESH), help="mesh for the per-file import (default 155-DTM)")
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--python", default=sys.executable)
+    ap.add_argument("--loads", action="store_true", help="also time Renderer.load through each build's helper")
     args = ap.parse_args()
     builds = [(b.split("=", 1)[0], Path(b.split("=", 1)[1]).resolve()) for b in args.build]
     py = args.python
@@ -115,6 +140,8 @@ def main() -> None:
             f"  {label}: ldd orbit_import {ldd_count(d / 'orbit_import')} lines, ldd _render {ldd_count(so)} lines; "
             f"shared objects mapped after import orbitnet._render {maps} (import numpy alone {numpy_maps})"
         )
+    if args.loads:
+        per_file_loads(builds, args.mesh, args.rounds)
 
 
 if __name__ == "__main__":
