@@ -270,8 +270,8 @@ def composite_batch(
     Tensor, float32, (N, ..., 3, H, W)
     """
     float32 = not isinstance(background, np.ndarray) or background.dtype == np.float32
-    if matrix is None and offset is None and rgba.dtype == np.uint8 and float32:
-        return _composite_planes(rgba, background, gains)
+    if rgba.dtype == np.uint8 and float32:
+        return _composite_planes(rgba, background, gains, matrix, offset)
     t = torch.from_numpy(rgba).float()
     rgb, alpha = t[..., :3], t[..., 3:]
     if gains is not None:
@@ -294,9 +294,9 @@ def composite_batch(
     return (rgb / 255.0).clamp_(0.0, 1.0).movedim(-1, -3).contiguous()
 
 
-def _composite_planes(rgba: np.ndarray, background, gains) -> torch.Tensor:
-    """:func:`composite_batch` without colour maps: the same float32 operations, one after the
-    other on whole colour planes, in place, from uint8 planes (no float copy of the RGBA batch)."""
+def _composite_planes(rgba: np.ndarray, background, gains, matrix, offset) -> torch.Tensor:
+    """:func:`composite_batch` of uint8 renders: the same float32 operations, one after the other
+    on whole colour planes, in place, from uint8 planes (no float copy of the RGBA batch)."""
     planes = np.ascontiguousarray(np.moveaxis(rgba, -1, -3))  # uint8 (N, ..., 4, H, W)
     rgb, alpha = planes[..., :3, :, :], planes[..., 3:, :, :]
     out = np.empty(rgb.shape, np.float32)
@@ -306,6 +306,8 @@ def _composite_planes(rgba: np.ndarray, background, gains) -> torch.Tensor:
         g = np.asarray(gains, np.float32)
         np.multiply(rgb, g.reshape(g.shape + (1, 1)), out=out)
         np.minimum(out, alpha, out=out)
+    if matrix is not None or offset is not None:
+        out = _colour_map(out, alpha, matrix, offset)
     if isinstance(background, np.ndarray) or background:
         uncovered = np.subtract(_F1, np.divide(alpha, _F255, dtype=np.float32), dtype=np.float32)
         if isinstance(background, np.ndarray):
@@ -316,3 +318,26 @@ def _composite_planes(rgba: np.ndarray, background, gains) -> torch.Tensor:
     np.divide(out, _F255, out=out)
     np.clip(out, 0.0, 1.0, out=out)
     return torch.from_numpy(out)
+
+
+def _colour_map(rgb: np.ndarray, alpha: np.ndarray, matrix, offset) -> np.ndarray:
+    """Colour planes (N, ..., 3, H, W) through per-object maps as the torch path computes them:
+    each channel the sum ``((0 + m0 r) + m1 g) + m2 b`` in that order (torch's batched product of
+    3x3 by 3x1), plus ``offset`` times coverage, then within [0, coverage]."""
+    if matrix is not None:
+        m = np.asarray(matrix, np.float32)
+        m = m.reshape(m.shape + (1, 1))  # (N, ..., 3, 3, 1, 1)
+        mapped, term = np.empty_like(rgb), np.empty_like(rgb[..., 0, :, :])
+        for i in range(3):
+            acc = mapped[..., i, :, :]
+            np.multiply(m[..., i, 0, :, :], rgb[..., 0, :, :], out=acc)
+            np.add(acc, np.float32(0.0), out=acc)  # -0 is +0, as torch's sum from 0
+            for k in (1, 2):
+                acc += np.multiply(m[..., i, k, :, :], rgb[..., k, :, :], out=term)
+        rgb = mapped
+    if offset is not None:
+        o = np.asarray(offset, np.float32)
+        rgb += o.reshape(o.shape + (1, 1)) * np.divide(alpha, _F255, dtype=np.float32)
+    np.maximum(rgb, np.float32(0.0), out=rgb)
+    np.minimum(rgb, alpha, out=rgb)
+    return rgb

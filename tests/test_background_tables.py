@@ -1,5 +1,5 @@
 """Background crops from summed-area tables and compositing on colour planes (orbitnet.backgrounds):
-the same bytes as the implementation before them, whatever the tables hold."""
+the same bytes as the implementation before them, whatever the tables hold, colour maps included."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ import hashlib
 
 import numpy as np
 import pytest
+import torch
 from PIL import Image
 
+from orbitnet.augment import colour_matrices
 from orbitnet.backgrounds import BackgroundPool, composite_batch
 
 
@@ -99,23 +101,47 @@ def test_composite_is_the_bytes_of_the_implementation_before_the_planes():
     assert got == ["75a2e58a2ad95253", "38d8992d852e4464", "63e3656e475fd94e", "76f1a2657b62c0c8", "4c946bb7c84b3b3a"]
 
 
+def test_colour_maps_are_the_bytes_of_the_implementation_before_the_planes():
+    # Recorded with orbitnet/backgrounds.py of commit 1766d43 (torch's batched 3x3 products).
+    rng = np.random.default_rng(6)
+    alpha = rng.integers(0, 256, (6, 3, 16, 16, 1), dtype=np.uint8)
+    alpha[rng.random(alpha.shape) < 0.3] = 0
+    rgba = np.concatenate([rng.integers(0, 256, (6, 3, 16, 16, 3), dtype=np.uint8), alpha], -1)
+    rgba[..., :3] = np.minimum(rgba[..., :3], alpha)
+    gains = rng.uniform(0.8, 1.2, (6, 3)).astype(np.float32)
+    grey, hue, scale = rng.random(6) < 0.3, rng.uniform(-180, 180, 6), rng.uniform(0.5, 1.5, 6)
+    m = (colour_matrices(grey, hue) * scale[:, None, None]).astype(np.float32)
+    o = np.repeat(rng.uniform(-60, 60, 6)[:, None], 3, 1).astype(np.float32)
+    bg = (rng.random((6, 16, 16, 3)) * 255).astype(np.float32)
+    got = [
+        _hash(composite_batch(rgba[:, 0], bg, gains, m, o)),
+        _hash(composite_batch(rgba, 0.0, gains[:, None], m[:, None], o[:, None])),
+        _hash(composite_batch(rgba[:, 0], bg, None, m, None)),
+        _hash(composite_batch(rgba[:, 0], 0.0, None, None, o)),
+    ]
+    assert got == ["4d35a688ae2437ab", "a58cba9d141c0fdf", "9fed9e9e3ef8c561", "cc157515da41994f"]
+
+
 @pytest.mark.parametrize("background", ["photo", 0.0, 100.1, 255.0])
 @pytest.mark.parametrize("with_gains", [False, True])
-def test_composite_on_planes_equals_the_colour_map_path(background, with_gains):
-    # An identity colour map sends composite_batch through its torch path (float RGBA, colour
-    # maps); on premultiplied colour that map changes nothing, so the two must give equal bytes.
+@pytest.mark.parametrize("maps", ["none", "matrix", "offset", "both"])
+def test_composite_on_planes_equals_the_torch_path(background, with_gains, maps):
+    # Float renders take composite_batch's torch path (float RGBA, torch's 3x3 products); the
+    # same levels as uint8 take the planes, which must give the same bytes.
     rng = np.random.default_rng(5)
     rgba = _renders(rng, (5, 2, 12, 10))  # (N, S, H, W, 4), a non-square image
     gains = rng.uniform(0.7, 1.3, (5, 3)).astype(np.float32) if with_gains else None
     bg = (rng.random((5, 12, 10, 3)) * 255).astype(np.float32) if background == "photo" else background
-    eye = np.broadcast_to(np.eye(3, dtype=np.float32), (5, 3, 3))
-    fast = composite_batch(rgba[:, 0], bg, gains)
-    ref = composite_batch(rgba[:, 0], bg, gains, matrix=eye)
-    assert fast.shape == (5, 3, 12, 10) and fast.is_contiguous() and fast.dtype == ref.dtype
+    m = colour_matrices(rng.random(5) < 0.4, rng.uniform(-180, 180, 5)) * rng.uniform(0.5, 1.5, 5)[:, None, None]
+    m = m.astype(np.float32) if maps in ("matrix", "both") else None
+    o = rng.uniform(-80, 80, (5, 3)).astype(np.float32) if maps in ("offset", "both") else None
+    fast = composite_batch(rgba[:, 0], bg, gains, m, o)
+    ref = composite_batch(rgba[:, 0].astype(np.float32), bg, gains, m, o)
+    assert fast.shape == (5, 3, 12, 10) and fast.is_contiguous() and fast.dtype == ref.dtype == torch.float32
     np.testing.assert_array_equal(fast.numpy().view(np.uint32), ref.numpy().view(np.uint32))
-    if not isinstance(bg, np.ndarray):  # targets: every view of an object with its gains
-        g = None if gains is None else gains[:, None]
-        fast, ref = composite_batch(rgba, bg, g), composite_batch(rgba, bg, g, matrix=eye[:, None])
+    if not isinstance(bg, np.ndarray):  # targets: every view of an object with its gains and maps
+        per_view = [None if a is None else a[:, None] for a in (gains, m, o)]
+        fast, ref = composite_batch(rgba, bg, *per_view), composite_batch(rgba.astype(np.float32), bg, *per_view)
         assert fast.shape == (5, 2, 3, 12, 10)
         np.testing.assert_array_equal(fast.numpy().view(np.uint32), ref.numpy().view(np.uint32))
     assert float(fast.min()) >= 0.0 and float(fast.max()) <= 1.0
