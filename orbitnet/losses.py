@@ -8,6 +8,7 @@ The fourth constraint, symmetry, is not a loss term: it is the unit swap inside
 
 from __future__ import annotations
 
+import math
 from typing import Dict, Optional, Tuple, Union
 
 import torch
@@ -221,6 +222,13 @@ class AnchorLoss(nn.Module):
         return torch.linalg.vector_norm(f_pose - target, dim=1).mean()
 
 
+def _check_weight(anchor_weight) -> float:
+    """The anchor's weight as a float; ValueError unless a finite number >= 0."""
+    if isinstance(anchor_weight, bool) or not 0.0 <= float(anchor_weight) < math.inf:
+        raise ValueError(f"anchor_weight must be a non-negative number, got {anchor_weight!r}")
+    return float(anchor_weight)
+
+
 class OrbitLoss(nn.Module):
     """``beta1 * L_recon + beta2 * L_radius + beta3 * L_pair`` on an :class:`OrbitNetOutput`.
 
@@ -264,9 +272,7 @@ class OrbitLoss(nn.Module):
         self.recon = ReconstructionLoss(pixel_reduction)
         self.radius = RadiusLoss(radius)
         self.pair = PairLoss(K, on_circle=radius if pair_on_circle else None)
-        if not float(anchor_weight) >= 0.0:
-            raise ValueError(f"anchor_weight must be a non-negative number, got {anchor_weight!r}")
-        self.anchor_weight = float(anchor_weight)
+        self.anchor_weight = _check_weight(anchor_weight)
         self.anchor = AnchorLoss(radius)
 
     @classmethod
@@ -303,6 +309,7 @@ class OrbitLoss(nn.Module):
         has_target: Optional[Tensor] = None,
         theta1: Optional[Tensor] = None,
         theta2: Optional[Tensor] = None,
+        anchor_weight: Optional[float] = None,
     ) -> Tuple[Tensor, Dict[str, float]]:
         """Total loss and its terms.
 
@@ -318,6 +325,11 @@ class OrbitLoss(nn.Module):
         theta1, theta2 : Tensor, optional
             ``(B,)`` azimuths of the inputs in degrees in the canonical frame, for the anchor
             term (ignored when ``anchor_weight`` is 0; both or neither).
+        anchor_weight : float, optional
+            The anchor's weight for this call (a schedule's, see
+            :meth:`orbitnet.train.TrainConfig.anchor_weight_at`); ``None``: the module's. With
+            the module's weight positive, the anchor term is measured even at weight 0 (without
+            gradient), so a log shows whether the phase holds once the anchor is gone.
 
         Returns
         -------
@@ -342,10 +354,13 @@ class OrbitLoss(nn.Module):
         total = b1 * l_recon + b2 * l_radius + b3 * l_pair
         if (theta1 is None) != (theta2 is None):
             raise ValueError("give the azimuths of both inputs (theta1, theta2) or of neither")
+        weight = self.anchor_weight if anchor_weight is None else _check_weight(anchor_weight)
         l_anchor = f_pose.new_zeros(())
-        if self.anchor_weight > 0 and theta1 is not None:
-            l_anchor = self.anchor(f_pose, torch.cat([theta1, theta2]))
-            total = total + self.anchor_weight * l_anchor
+        if max(weight, self.anchor_weight) > 0 and theta1 is not None:
+            with torch.set_grad_enabled(torch.is_grad_enabled() and weight > 0):
+                l_anchor = self.anchor(f_pose, torch.cat([theta1, theta2]))
+            if weight > 0:
+                total = total + weight * l_anchor
         terms = {
             "recon": float(l_recon.detach()),
             "radius": float(l_radius.detach()),

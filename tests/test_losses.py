@@ -277,3 +277,26 @@ def test_orbit_loss_adds_the_anchor_only_with_a_weight_and_azimuths():
         OrbitLoss(anchor_weight=1.0)(out, theta1=theta1)
     with pytest.raises(ValueError, match="anchor_weight must be a non-negative number"):
         OrbitLoss(anchor_weight=-1.0)
+
+
+def test_a_scheduled_anchor_weight_replaces_the_modules_and_still_measures_at_zero():
+    theta1, theta2 = torch.tensor([10.0, 50.0]), torch.tensor([30.0, 140.0])
+    f1 = on_circle(torch.deg2rad(theta1 + 90)).requires_grad_()
+    out = hand_output(f1, on_circle(torch.deg2rad(theta2 + 90)), (theta2 - theta1) / 10)
+    loss = OrbitLoss(anchor_weight=2.0)
+    off, _ = OrbitLoss(anchor_weight=0.0)(out, theta1=theta1, theta2=theta2)
+    half, t_half = loss(out, theta1=theta1, theta2=theta2, anchor_weight=1.0)
+    assert t_half["total"] == pytest.approx(float(off.detach()) + 1.0 * t_half["anchor"], abs=1e-4)
+    # Annealed to 0: the total is the paper's, the anchor distance is still logged, no gradient from it.
+    gone, t_gone = loss(out, theta1=theta1, theta2=theta2, anchor_weight=0.0)
+    assert t_gone["total"] == pytest.approx(float(off.detach()), abs=1e-6) and t_gone["anchor"] == pytest.approx(
+        C * math.sqrt(2)
+    )
+    (g_gone,) = torch.autograd.grad(gone, f1)
+    (g_off,) = torch.autograd.grad(off, f1, retain_graph=True)
+    assert torch.allclose(g_gone, g_off)
+    # A run without an anchor measures nothing.
+    assert OrbitLoss()(out, theta1=theta1, theta2=theta2, anchor_weight=0.0)[1]["anchor"] == 0.0
+    for bad in (-0.5, math.inf, True):
+        with pytest.raises(ValueError, match="anchor_weight must be a non-negative number"):
+            loss(out, theta1=theta1, theta2=theta2, anchor_weight=bad)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..constants import ANTIALIAS_MODES, PAPER_ELEVATIONS
 from ..io import as_elevations
+from .anchor_schedule import AnchorSchedule
 
 __all__ = ["TrainConfig", "METRIC_COLUMNS", "VALIDATION_COLUMNS", "RESUME_OVERRIDABLE", "SHIPPED_MODEL"]
 
@@ -29,6 +30,7 @@ METRIC_COLUMNS = (
     "radius",
     "pair",
     "anchor",
+    "anchor_weight",
     "real_total",
     "real_radius",
     "real_pair",
@@ -55,6 +57,7 @@ RESUME_OVERRIDABLE = frozenset(
         "deform",
         "mirror",
         "deform_variants",
+        "anchor_schedule",
         "lr",
         "val_meshes",
         "val_every",
@@ -205,6 +208,11 @@ class TrainConfig:
     anchor_weight : float
         Weight ``beta4`` of the anchor term on the rendered inputs' known azimuths
         (:class:`orbitnet.losses.AnchorLoss`, not in the paper); 0 turns it off.
+    anchor_schedule : str
+        How that weight changes over the run (:class:`orbitnet.train.anchor_schedule.AnchorSchedule`):
+        ``"constant"``, ``"linear:START:END"`` / ``"cosine:START:END"`` (the weight until step START,
+        0 from END on) or ``"until:STEP"`` (0 from STEP on); :meth:`anchor_weight_at`.
+        ``metrics.csv`` logs the weight in force (``anchor_weight``). May change on ``--resume``.
     antialias : {"ssaa2", "ssaa4", "msaa4", "none"}
         The renderer's anti-aliasing of live-rendered views (``orbitnet.render.Renderer``'s
         ``antialias``); ``ssaa2``, its default, is the measured best on llvmpipe (BENCHMARKS.md).
@@ -380,6 +388,13 @@ class TrainConfig:
         "the orbit's phase and speeds pose learning (default: {default}, off)",
         metavar="W",
     )
+    anchor_schedule: str = _option(
+        "constant",
+        "training",
+        "how the anchor weight goes to 0 once the phase is fixed: until:STEP (dropped at STEP), "
+        "linear:START:END or cosine:START:END (full weight until START, 0 from END on), or constant",
+        metavar="SPEC",
+    )
     antialias: str = _option(
         "ssaa2",
         "data",
@@ -531,6 +546,8 @@ class TrainConfig:
         from ..splits import available_splits
 
         Augment.make(self.augment_options())  # names and ranges checked where they are defined
+        if AnchorSchedule.parse(self.anchor_schedule).shape != "constant" and not self.anchor_weight:
+            raise ValueError(f"anchor_schedule {self.anchor_schedule!r} has nothing to anneal: anchor_weight is 0")
         if GeometryAug(self.deform, self.mirror, self.deform_variants).active and self.dataset is not None:
             raise ValueError("deform and mirror apply to live rendering, but a static dataset was given")
 
@@ -629,6 +646,11 @@ class TrainConfig:
         if self.stage2_start is not None and step >= self.stage2_start:
             return 2
         return self.stage
+
+    def anchor_weight_at(self, step: int) -> float:
+        """The anchor term's weight at ``step`` (0-based iteration index): ``anchor_weight`` times
+        the factor of ``anchor_schedule``."""
+        return self.anchor_weight * AnchorSchedule.parse(self.anchor_schedule).factor(step)
 
     def augment_options(self) -> Dict[str, float]:
         """``augment`` as ``{name: strength}`` (``"blur=0.5,jpeg=0.3"``); ``ValueError`` naming a bad item."""

@@ -87,13 +87,20 @@ class _Objective(nn.Module):
         )
 
     def forward(
-        self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
+        self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int, anchor_weight: Optional[float] = None
     ) -> Tuple[Tensor, Dict[str, float], OrbitNetOutput]:
         loss = self.losses[stage - 1]
         out = self._model(batch.x1, batch.x2, batch.pose_diff, batch.steps)
-        # The anchor needs azimuths in the canonical frame: rendered pairs have them.
+        # The anchor needs azimuths in the canonical frame: rendered pairs have them. Its weight
+        # this step is the schedule's (TrainConfig.anchor_weight_at).
         total, terms = loss(
-            out, batch.target1, batch.target2, batch.has_target, theta1=batch.theta1, theta2=batch.theta2
+            out,
+            batch.target1,
+            batch.target2,
+            batch.has_target,
+            theta1=batch.theta1,
+            theta2=batch.theta2,
+            anchor_weight=anchor_weight,
         )
         if real is not None:
             # Real images: latent constraints only (no target orbit to reconstruct).
@@ -612,7 +619,7 @@ class Trainer:
         self, batch: OrbitBatch, real: Optional[OrbitBatch], stage: int
     ) -> Tuple[Dict[str, float], OrbitNetOutput]:
         self.optimizer.zero_grad(set_to_none=True)
-        total, terms, out = self.objective(batch, real, stage)
+        total, terms, out = self.objective(batch, real, stage, self.config.anchor_weight_at(self.step))
         if not math.isfinite(terms["total"]):
             last = self.run_dir / "last.pt"
             where = (

@@ -95,6 +95,7 @@ class MetricsHook(HookBase):
             "step": t.step,
             "stage": t.config.stage_at(t.step - 1),
             "lr": t.scheduler.get_last_lr()[0],
+            "anchor_weight": t.config.anchor_weight_at(t.step - 1),  # in force at the row's last step
             **{k: float(v) for k, v in zip(Meter.KEYS, values[:-1])},
             "samples_per_s": meter.steps * t.config.batch_size * t.dist.world_size / seconds,
             "data_wait": float(values[-1]),
