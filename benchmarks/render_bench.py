@@ -559,7 +559,17 @@ def main() -> int:
     ap.add_argument("--json", metavar="OUT", help="write the figures to this JSON file")
     ap.add_argument("--backend", default="auto", help="orbitnet backend (default auto)")
     ap.add_argument("--no-pyrender", action="store_true", help="skip the pyrender baseline")
+    ap.add_argument(
+        "--bare-gl",
+        action="store_true",
+        help="instead: orbitnet batched against the bare-GL baseline (bare_gl.py), interleaved, on the "
+        "issue's three meshes (--mesh, Trigger Rally cordo_wrc, a tetrahedron)",
+    )
+    ap.add_argument("--rounds", type=int, default=6, help="--bare-gl: interleaved rounds (default 6)")
+    ap.add_argument("--glprobe", metavar="EXE", help="--bare-gl: also run this build of ../shared/tools/glprobe.cpp")
     args = ap.parse_args()
+    if args.bare_gl:
+        return bare_gl_main(args)
 
     reps = {"batched": 3, "per_view": 1, "pyrender": 1} if args.quick else {"batched": 10, "per_view": 3, "pyrender": 2}
     t_start = time.perf_counter()
@@ -675,6 +685,23 @@ def main() -> int:
         }
         Path(args.json).write_text(json.dumps(doc, indent=2, default=float) + "\n")
         print(f"wrote {args.json}")
+    return 0
+
+
+def bare_gl_main(args) -> int:
+    """``--bare-gl``: the interleaved comparison of bare_gl_bench.py, its rows as JSON with --json."""
+    import bare_gl_bench
+
+    calls = 1 if args.quick else 2
+    print(
+        f"orbitnet: {_git_state()}; load average {os.getloadavg()[0]:.2f}; views {SIZE}x{SIZE}, K={K}, batch "
+        f"{BATCH}, elevation {ELEVATION:g}; {args.rounds} interleaved rounds of {calls} call(s) each side",
+        flush=True,
+    )
+    rows = bare_gl_bench.compare(sys.modules[__name__], args.mesh, args.rounds, calls, args.glprobe, args.backend)
+    print(f"load average {os.getloadavg()[0]:.2f} at the end (figures: ratios within a round; views/s are this run's)")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"git": _git_state(), "bare_gl": rows}, indent=2, default=float) + "\n")
     return 0
 
 

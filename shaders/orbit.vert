@@ -19,13 +19,18 @@ layout(location = 4) in uint a_material;
 layout(location = 5) in uint a_slot;  // per instance; baseInstance selects the first slot
 
 uniform samplerBuffer u_views;
+uniform samplerBuffer u_materials;  // 2 texels per material: diffuse RGBA; (layer or -1, 0, 0, 0)
 
 out vec3 v_world;
 out vec3 v_normal;
 out vec2 v_uv;
 out vec4 v_color;
-flat out uint v_material;
-flat out int v_slot;
+// What is constant over a triangle is fetched here, once a vertex, not once a fragment.
+flat out vec4 v_diffuse;  // the material's diffuse colour
+flat out float v_layer;   // its texture layer, or -1
+flat out vec4 v_light;    // direction towards the light (world), specular
+flat out vec3 v_camera;   // camera position (world)
+flat out vec2 v_shade;    // ambient, diffuse
 
 void main() {
     int slot = int(a_slot);
@@ -51,6 +56,10 @@ void main() {
     v_normal = n;
     v_uv = a_uv;
     v_color = a_color;
-    v_material = a_material;
-    v_slot = slot;
+    int material = int(a_material) * 2;
+    v_diffuse = texelFetch(u_materials, material);
+    v_layer = texelFetch(u_materials, material + 1).x;
+    v_light = texelFetch(u_views, t + 5);
+    v_camera = texelFetch(u_views, t + 6).xyz;
+    v_shade = turn.zw;
 }

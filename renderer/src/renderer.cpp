@@ -77,7 +77,10 @@ struct Renderer::Impl {
     int max_views_per_pass = 1, allocated_views = 0;
     size_t framebuffer_bytes_per_view = 0;  ///< Colour + depth drawn, plus the output layer.
 
-    GLuint program = 0, vao = 0;
+    /// The orbit program without and with the texture lookup (a pass whose meshes have no
+    /// texture skips it: on llvmpipe the lookup costs even where no fragment takes it).
+    GLuint program[2] = {0, 0};
+    GLuint vao = 0;
     GLuint vbo = 0, ibo = 0, slot_vbo = 0, indirect = 0;
     GLuint view_buf = 0, view_tex = 0, material_buf = 0, material_tex = 0, texture_array = 0;
     GLuint downsample = 0;  ///< Box filter (supersampling) or resolve (multisampling) program.
@@ -130,11 +133,16 @@ struct Renderer::Impl {
     }
 
     void init_programs() {
-        program = link(shaders::orbit_vert, shaders::orbit_frag, "orbit");
-        gl.UseProgram(program);
-        gl.Uniform1i(gl.GetUniformLocation(program, "u_views"), 0);
-        gl.Uniform1i(gl.GetUniformLocation(program, "u_materials"), 1);
-        gl.Uniform1i(gl.GetUniformLocation(program, "u_textures"), 2);
+        std::string untextured = shaders::orbit_frag;
+        untextured.insert(untextured.find('\n') + 1, "#define ORBIT_UNTEXTURED\n");
+        for (int textured = 0; textured < 2; ++textured) {
+            const GLuint p = program[textured] =
+                link(shaders::orbit_vert, textured ? shaders::orbit_frag : untextured.c_str(), "orbit");
+            gl.UseProgram(p);
+            gl.Uniform1i(gl.GetUniformLocation(p, "u_views"), 0);
+            gl.Uniform1i(gl.GetUniformLocation(p, "u_materials"), 1);
+            gl.Uniform1i(gl.GetUniformLocation(p, "u_textures"), 2);
+        }
         if (supersample > 1) {
             downsample = link(shaders::downsample_vert, shaders::downsample_frag, "downsample");
             gl.UseProgram(downsample);
@@ -376,7 +384,8 @@ struct Renderer::Impl {
         if (dummy_vao) gl.DeleteVertexArrays(1, &dummy_vao);
         if (downsample) gl.DeleteProgram(downsample);
         if (vao) gl.DeleteVertexArrays(1, &vao);
-        if (program) gl.DeleteProgram(program);
+        for (GLuint p : program)
+            if (p) gl.DeleteProgram(p);
     }
 };
 
@@ -675,7 +684,10 @@ void Renderer::render_orbits(const OrbitRequest& r, uint8_t* out, size_t out_siz
                       commands.data(), GL_STREAM_DRAW);
 
         d.clear_layers(d.drawn, int(n));
-        gl.UseProgram(d.program);
+        const bool textured = std::any_of(r.meshes.begin() + long(first / views_per_mesh),
+                                          r.meshes.begin() + long((first + n - 1) / views_per_mesh) + 1,
+                                          [&](uint32_t m) { return !d.meshes.at(m).layers.empty(); });
+        gl.UseProgram(d.program[textured ? 1 : 0]);
         gl.BindVertexArray(d.vao);
         gl.Enable(GL_DEPTH_TEST);
         if (r.cull_backfaces) {
