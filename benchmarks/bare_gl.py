@@ -99,7 +99,9 @@ class BareGL:
 
     def __init__(self, size: int = 64, supersample: int = 1):
         if supersample not in (1, 2):
-            raise ValueError(f"supersample must be 1 or 2 (one linear blit is a box filter only for 2), got {supersample}")
+            raise ValueError(
+                f"supersample must be 1 or 2 (one linear blit is a box filter only for 2), got {supersample}"
+            )
         self.size, self.supersample = size, supersample
         egl = C.CDLL("libEGL.so.1")
         egl.eglGetProcAddress.restype = C.c_void_p

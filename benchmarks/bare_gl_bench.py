@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from bare_gl import BareGL
 
 SIZE, K, BATCH, ELEVATION = 64, 36, 16, 20.0
@@ -73,8 +72,13 @@ def meshes_of_the_issue(rb, torcs: str, scratch: Path) -> list[tuple[str, object
     t = meshes.tetrahedron()
     v = rb.normalise(np.asarray(t.vertices, np.float32), np.asarray(t.faces))
     obj = scratch / "tetrahedron.obj"  # for glprobe, which reads files
-    obj.write_text("".join(f"v {x} {y} {z}\n" for x, y, z in t.vertices) + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in t.faces))
-    out.append(("tetrahedron", lambda r: r.add(t), (v, rb.smooth_normals(v, t.faces), np.asarray(t.faces)), (str(obj), "z")))
+    obj.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in t.vertices)
+        + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in t.faces)
+    )
+    out.append(
+        ("tetrahedron", lambda r: r.add(t), (v, rb.smooth_normals(v, t.faces), np.asarray(t.faces)), (str(obj), "z"))
+    )
     return out
 
 
@@ -93,9 +97,9 @@ def glprobe_views_per_s(exe: str, mesh: str, supersample: int, up: str, batches:
 
 def compare(rb, torcs: str, rounds: int, calls: int, glprobe: str | None, backend: str) -> list[dict]:
     """Interleaved rounds of the bare-GL baseline and orbitnet batched; prints and returns the rows."""
-    from orbitnet.render import Renderer
-
     import tempfile
+
+    from orbitnet.render import Renderer
 
     rows = []
     scratch = Path(tempfile.mkdtemp(prefix="bare_gl_"))
@@ -144,9 +148,7 @@ def compare(rb, torcs: str, rounds: int, calls: int, glprobe: str | None, backen
                     row["glprobe_views_per_s"] = statistics.median(probe)
                     row["bare_gl_vs_glprobe"] = statistics.median(a / b for a, b in zip(mine, probe))
             rows.append(row)
-            probe_text = (
-                f"; bare GL / glprobe {row['bare_gl_vs_glprobe']:.2f}x" if "bare_gl_vs_glprobe" in row else ""
-            )
+            probe_text = f"; bare GL / glprobe {row['bare_gl_vs_glprobe']:.2f}x" if "bare_gl_vs_glprobe" in row else ""
             print(
                 f"   {label:<26} {aa:<6} {m.triangles:>5} tris: bare GL {row['bare_gl_views_per_s']:7.0f}, orbitnet "
                 f"{row['orbitnet_views_per_s']:7.0f} views/s; orbitnet / bare GL {row['ratio']:.2f}x "
