@@ -138,10 +138,12 @@ def compare(rb, torcs: str, rounds: int, calls: int, glprobe: str | None, backen
             }
             if glprobe:
                 probe, mine = [], []
+                # glprobe has no warm-up: enough batches (about 2 s) that its shader compilation is noise.
+                batches = max(4, round(2.0 * row["bare_gl_views_per_s"] / (BATCH * K)))
                 for i in range(rounds):
                     if i % 2:
                         mine.append(_timed(baseline, calls))
-                    probe.append(glprobe_views_per_s(glprobe, probe_file, ss, probe_up, calls))
+                    probe.append(glprobe_views_per_s(glprobe, probe_file, ss, probe_up, batches))
                     if not i % 2:
                         mine.append(_timed(baseline, calls))
                 if probe:
@@ -156,4 +158,50 @@ def compare(rb, torcs: str, rounds: int, calls: int, glprobe: str | None, backen
                 flush=True,
             )
             ours.unload(m)
+    return rows
+
+
+def edge_mask(reference: np.ndarray) -> np.ndarray:
+    """Pixels whose 3x3 neighbourhood in `reference` (..., H, W, 4) spans more than 32 levels in any channel."""
+    r = reference.astype(np.int16)
+    pad = np.pad(r, [(0, 0)] * (r.ndim - 3) + [(1, 1), (1, 1), (0, 0)], mode="edge")
+    h, w = r.shape[-3], r.shape[-2]
+    shifted = [pad[..., i : i + h, j : j + w, :] for i in range(3) for j in range(3)]
+    return (np.max(shifted, axis=0) - np.min(shifted, axis=0)).max(-1) > 32
+
+
+def antialias_compare(rb, torcs: str, rounds: int, backend: str) -> list[dict]:
+    """msaa4 against ssaa2: mean |difference| to ssaa4 (all values / edge pixels) and speed, interleaved."""
+    import tempfile
+
+    from orbitnet.render import Renderer
+
+    rows = []
+    for label, load, _, _ in meshes_of_the_issue(rb, torcs, Path(tempfile.mkdtemp(prefix="bare_gl_"))):
+        renderers = {aa: Renderer(size=SIZE, antialias=aa, backend=backend) for aa in ("ssaa2", "msaa4", "ssaa4")}
+        refs = {aa: load(r) for aa, r in renderers.items()}
+        images = {
+            aa: r.render_orbits([refs[aa]], azimuths=12, elevations=[0, 20, 40]).astype(np.int16)
+            for aa, r in renderers.items()
+        }
+        edges = edge_mask(images["ssaa4"])
+        row = {"mesh": label}
+        for aa in ("ssaa2", "msaa4"):
+            d = np.abs(images[aa] - images["ssaa4"])
+            row[f"{aa}_all"], row[f"{aa}_edges"] = float(d.mean()), float(d[edges].mean())
+        out = np.empty((BATCH, 1, K, SIZE, SIZE, 4), np.uint8)
+        times: dict = {"ssaa2": [], "msaa4": []}
+        for i in range(rounds):
+            for aa in ("ssaa2", "msaa4") if i % 2 == 0 else ("msaa4", "ssaa2"):
+                t0 = time.perf_counter()
+                renderers[aa].render_orbits([refs[aa]] * BATCH, azimuths=K, elevations=[ELEVATION], out=out)
+                times[aa].append(time.perf_counter() - t0)
+        row["msaa4_time_vs_ssaa2"] = statistics.median(a / b for a, b in zip(times["msaa4"], times["ssaa2"]))
+        rows.append(row)
+        print(
+            f"   {label:<26} vs ssaa4, mean |diff| all / edges: ssaa2 {row['ssaa2_all']:.2f} / {row['ssaa2_edges']:.2f}, "
+            f"msaa4 {row['msaa4_all']:.2f} / {row['msaa4_edges']:.2f}; msaa4 time / ssaa2 time "
+            f"{row['msaa4_time_vs_ssaa2']:.2f}x ({rounds} rounds)",
+            flush=True,
+        )
     return rows

@@ -566,6 +566,7 @@ def main() -> int:
         "issue's three meshes (--mesh, Trigger Rally cordo_wrc, a tetrahedron)",
     )
     ap.add_argument("--rounds", type=int, default=6, help="--bare-gl: interleaved rounds (default 6)")
+    ap.add_argument("--msaa", action="store_true", help="--bare-gl: also msaa4 against ssaa2 (quality vs ssaa4, speed)")
     ap.add_argument("--glprobe", metavar="EXE", help="--bare-gl: also run this build of ../shared/tools/glprobe.cpp")
     args = ap.parse_args()
     if args.bare_gl:
@@ -699,9 +700,16 @@ def bare_gl_main(args) -> int:
         flush=True,
     )
     rows = bare_gl_bench.compare(sys.modules[__name__], args.mesh, args.rounds, calls, args.glprobe, args.backend)
+    aa_rows = (
+        bare_gl_bench.antialias_compare(sys.modules[__name__], args.mesh, args.rounds, args.backend)
+        if args.msaa
+        else []
+    )
     print(f"load average {os.getloadavg()[0]:.2f} at the end (figures: ratios within a round; views/s are this run's)")
     if args.json:
-        Path(args.json).write_text(json.dumps({"git": _git_state(), "bare_gl": rows}, indent=2, default=float) + "\n")
+        Path(args.json).write_text(
+            json.dumps({"git": _git_state(), "bare_gl": rows, "antialias": aa_rows}, indent=2, default=float) + "\n"
+        )
     return 0
 
 
