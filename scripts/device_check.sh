@@ -13,6 +13,9 @@
 set -uo pipefail
 MODE=gpu
 [ "${1:-}" = "--cpu-dry-run" ] && MODE=cpu
+# Each step's time limit is for the GPU machine's 16 cores; 2 busy cores with llvmpipe need more.
+STEP_SCALE=1
+[ "$MODE" = cpu ] && STEP_SCALE=${DEVICE_CHECK_STEP_SCALE:-5}
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 CARRY=$ROOT/build/device-carry
@@ -33,6 +36,7 @@ step() {
   local name=$1 max=$2
   shift 2
   local t
+  max=$((max * STEP_SCALE))
   t=$(left)
   [ "$t" -gt "$max" ] && t=$max
   if [ "$t" -le 5 ]; then
