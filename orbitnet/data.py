@@ -173,6 +173,18 @@ def _check_fractions(closed: dict, half_open: dict, open_: dict) -> None:
             raise ValueError(f"{name} must be within (0, 1), got {v}")
 
 
+def _pool_options(cache, mesh_memory, at_once: int) -> tuple[int, int | None]:
+    """LiveOrbitData's ``cache`` (at least ``at_once``, the meshes one batch may use) and
+    ``mesh_memory`` (MiB or None) as ints; ValueError naming the bad one."""
+    if isinstance(cache, bool) or not isinstance(cache, (int, np.integer)) or cache < at_once:
+        raise ValueError(f"cache must be an integer >= {at_once} (the meshes one batch may use at once), got {cache!r}")
+    if mesh_memory is not None and (
+        isinstance(mesh_memory, bool) or not isinstance(mesh_memory, (int, np.integer)) or mesh_memory < 1
+    ):
+        raise ValueError(f"mesh_memory must be a positive number of MiB or None (no limit), got {mesh_memory!r}")
+    return int(cache), None if mesh_memory is None else int(mesh_memory)
+
+
 class LiveOrbitData(_PairStream):
     """Pairs rendered on demand from meshes (procedural cars by default).
 
@@ -237,6 +249,11 @@ class LiveOrbitData(_PairStream):
         to ``deform / 2`` (:class:`orbitnet.render.Deformation`, drawn from ``seed`` and the
         mesh's index), and a pair's car is the mirror image with probability ``mirror``; in the
         canonical frame, so the azimuths stay exact. 0 (default): off, nothing drawn.
+    cross_pairs : float
+        Probability in [0, 1] that a pair's second input is another car (another mesh of the
+        set, drawn as the first is; not in the paper), each input at its own known azimuth with
+        its own target orbit, so that the pair loss and the unit swap ask the pose code to mean
+        the same for every car. Drawn after everything else; 0 (default): nothing drawn.
     seed, rank, world_size : int
         The stream is a function of these only.
     backend, device, antialias :
@@ -281,6 +298,7 @@ class LiveOrbitData(_PairStream):
         deform: float = 0.0,
         mirror: float = 0.0,
         deform_variants: int = 4,
+        cross_pairs: float = 0.0,
         seed: int = 0,
         rank: int = 0,
         world_size: int = 1,
@@ -299,7 +317,12 @@ class LiveOrbitData(_PairStream):
             raise ValueError(f"size must be an integer >= 8, got {size!r}")
         self.elevations = np.asarray(as_elevations(elevations), dtype=np.float64)
         _check_fractions(
-            dict(background_prob=background_prob, lighting_jitter=lighting_jitter, color_shuffle=color_shuffle),
+            dict(
+                background_prob=background_prob,
+                lighting_jitter=lighting_jitter,
+                color_shuffle=color_shuffle,
+                cross_pairs=cross_pairs,
+            ),
             dict(color_jitter=color_jitter, shape_jitter=shape_jitter),
             dict(mesh_share=mesh_share),
         )
@@ -316,28 +339,22 @@ class LiveOrbitData(_PairStream):
         self.procedural_version = int(procedural_version)
         v2 = " v2" if procedural_version == 2 else ""
         self.mesh_names += [f"procedural car{v2} {i}" for i in range(int(procedural))]
-        if not self.sources:
-            raise ValueError("no meshes: give meshes or procedural >= 1")
-        at_once = min(int(batch_size), len(self.sources))  # distinct meshes one batch may need
-        if isinstance(cache, bool) or not isinstance(cache, (int, np.integer)) or cache < at_once:
+        if len(self.sources) < (2 if cross_pairs else 1):
             raise ValueError(
-                f"cache must be an integer >= {at_once} (the meshes one batch may use at once), got {cache!r}"
+                "cross_pairs needs two meshes or more" if cross_pairs else "no meshes: give meshes or procedural >= 1"
             )
+        self.cache_size, self.mesh_memory = _pool_options(
+            cache, mesh_memory, min(int(batch_size) * (2 if cross_pairs else 1), len(self.sources))
+        )
         self.size, self.continuous, self.mesh_share = int(size), bool(continuous), float(mesh_share)
         self.backgrounds = BackgroundPool(backgrounds) if background_prob > 0 else None
         self.background_prob = float(background_prob)
         self.lighting_jitter, self.color_jitter = float(lighting_jitter), float(color_jitter)
         self.shape_jitter, self.color_shuffle = float(shape_jitter), float(color_shuffle)
         self.augment = Augment.make(augment)
-        self.geometry = GeometryAug(deform, mirror, deform_variants)
-        self.backend, self.device = backend, device
+        self.geometry, self.cross_pairs = GeometryAug(deform, mirror, deform_variants), float(cross_pairs)
+        self.backend, self.device, self.up, self.forward = backend, device, up, forward
         self.antialias, self.supersample, self.max_triangles = antialias, supersample, max_triangles
-        self.cache_size, self.up, self.forward = int(cache), up, forward
-        if mesh_memory is not None and (
-            isinstance(mesh_memory, bool) or not isinstance(mesh_memory, (int, np.integer)) or mesh_memory < 1
-        ):
-            raise ValueError(f"mesh_memory must be a positive number of MiB or None (no limit), got {mesh_memory!r}")
-        self.mesh_memory = None if mesh_memory is None else int(mesh_memory)
         self._renderer = self._pid = None
 
     def _procedural_seed(self, i: int) -> int:
@@ -374,12 +391,11 @@ class LiveOrbitData(_PairStream):
         """The backend and GL strings of this process's renderer."""
         return self._ensure_renderer().info()
 
-    def _draw_objects(self, rng: np.random.Generator) -> list:
-        """The batch's B meshes (resident refs); meshes that fail to load are skipped (warned)."""
-        self._cache.start_batch()  # the previous batch is rendered: its meshes may be evicted
-        refs = []
+    def _draw_object(self, rng: np.random.Generator) -> tuple[int, object]:
+        """One mesh of a batch: its index in ``sources`` and its resident ref; meshes that fail to
+        load are skipped (warned) and another is drawn."""
         n_files, n_proc = self.n_files, len(self.sources) - self.n_files
-        while len(refs) < self.batch_size:
+        while True:
             if n_files and n_proc:  # both kinds: files with probability mesh_share
                 i = (
                     int(rng.integers(n_files))
@@ -390,11 +406,28 @@ class LiveOrbitData(_PairStream):
                 i = int(rng.integers(len(self.sources)))
             ref = self._cache.get(self.geometry.pick(i, rng, self.n_files))
             if ref is not None:
-                refs.append(ref)
-        return refs
+                return i, ref
 
-    def _render(self, refs, offsets, elevation, theta, seed, scales, camera) -> np.ndarray:
-        """Objects 0..B-1 are the first inputs, B..2B-1 the second: ``(2B, 1+S, H, W, 4)``, the
+    def _draw_objects(self, rng: np.random.Generator) -> tuple[list, list]:
+        """The batch's B meshes: their indices in ``sources`` and their resident refs."""
+        self._cache.start_batch()  # the previous batch is rendered: its meshes may be evicted
+        drawn = [self._draw_object(rng) for _ in range(self.batch_size)]
+        return [i for i, _ in drawn], [ref for _, ref in drawn]
+
+    def _second_objects(self, rng: np.random.Generator, first: list, refs: list) -> list:
+        """The meshes of the second inputs: each pair's own, or with probability ``cross_pairs``
+        another car (another index of ``sources``; after 64 draws of the same one, that one)."""
+        second = list(refs)
+        for b in np.nonzero(rng.random(self.batch_size) < self.cross_pairs)[0]:
+            for _ in range(64):
+                i, ref = self._draw_object(rng)
+                if i != first[b]:
+                    second[b] = ref
+                    break
+        return second
+
+    def _render(self, objects, offsets, elevation, theta, seed, scales, camera) -> np.ndarray:
+        """``objects`` 0..B-1 are the first inputs, B..2B-1 the second: ``(2B, 1+S, H, W, 4)``, the
         input view first. One call renders everything; with a camera ``(distance, fov)`` for the
         inputs, a second call renders them (same seed and positions: the same lighting)."""
         common = dict(
@@ -405,11 +438,11 @@ class LiveOrbitData(_PairStream):
             scales=scales,
         )
         if camera is None:
-            return self._renderer.render_orbits(refs + refs, azimuths=offsets, **common)[:, 0]
+            return self._renderer.render_orbits(objects, azimuths=offsets, **common)[:, 0]
         inputs = self._renderer.render_orbits(
-            refs + refs, azimuths=offsets[:1], distance=camera[0], fov=camera[1], **common
+            objects, azimuths=offsets[:1], distance=camera[0], fov=camera[1], **common
         )[:, 0]
-        targets = self._renderer.render_orbits(refs + refs, azimuths=offsets[1:], **common)[:, 0]
+        targets = self._renderer.render_orbits(objects, azimuths=offsets[1:], **common)[:, 0]
         return np.concatenate([inputs, targets], axis=1)
 
     def make_batch(self, index: int) -> OrbitBatch:
@@ -418,7 +451,7 @@ class LiveOrbitData(_PairStream):
         rng = _batch_rng(self.seed, self.rank, index)
         B, K = self.batch_size, self.K
         steps = self._steps(rng)
-        refs = self._draw_objects(rng)
+        first, refs = self._draw_objects(rng)
         elevation = rng.choice(self.elevations, size=B)
         if self.continuous:
             theta = rng.uniform(0.0, 360.0, size=(2, B))
@@ -439,7 +472,8 @@ class LiveOrbitData(_PairStream):
         orders = channel_orders(rng, B, self.color_shuffle) if self.color_shuffle > 0 else None
         aug = self.augment.draw(rng, B, self.size) if self.augment.active else None  # drawn last
         camera = None if aug is None or aug.distance is None else (aug.distance, aug.fov)
-        views = self._render(refs, offsets, elevation, theta, render_seed, scales, camera)
+        second = self._second_objects(rng, first, refs) if self.cross_pairs > 0 else refs  # drawn after aug
+        views = self._render(refs + second, offsets, elevation, theta, render_seed, scales, camera)
         if orders is not None:
             views = reorder_channels(views, orders)
         if aug is None:

@@ -57,6 +57,7 @@ RESUME_OVERRIDABLE = frozenset(
         "deform",
         "mirror",
         "deform_variants",
+        "cross_pairs",
         "anchor_schedule",
         "lr",
         "val_meshes",
@@ -248,11 +249,11 @@ class TrainConfig:
         its RGB channels reordered (:func:`orbitnet.data.shuffle_channels`); 0 turns it off.
         May change on ``--resume``.
     deform, mirror, deform_variants : float, float, int
-        Geometric augmentation of the ``meshes`` cars (:class:`orbitnet.geometry_aug.GeometryAug`):
-        ``deform_variants`` shapes per car, the first as it is and the others with overhangs,
-        wheelbase, roof and taper stretched by up to ``deform / 2``, and the mirror image of a
-        pair's car with probability ``mirror``; azimuths stay exact. 0: off. May change on
-        ``--resume``.
+        Geometric augmentation of the ``meshes`` cars (:class:`orbitnet.geometry_aug.GeometryAug`,
+        :class:`orbitnet.data.LiveOrbitData`); 0: off. May change on ``--resume``.
+    cross_pairs : float
+        Probability in [0, 1] that a pair's second input is another car, at its own known azimuth
+        (not in the paper; :class:`orbitnet.data.LiveOrbitData`). 0: off. May change on ``--resume``.
     val_meshes : str or None
         Folder of held-out meshes for validation during training: every ``val_every`` steps
         and at the end, relative pose over pairs of ``val_views`` test views per mesh and
@@ -483,6 +484,13 @@ class TrainConfig:
         metavar="P",
     )
     deform_variants: int = _option(4, "data", "shapes per --meshes car with --deform", metavar="N", min=1)
+    cross_pairs: float = _option(
+        0.0,
+        "data",
+        "probability that a pair's second input is another car at its own known azimuth, so that the "
+        "pair loss and unit swap ask the pose code to mean the same for every car (default: {default}, off)",
+        metavar="P",
+    )
     val_meshes: Optional[str] = _option(
         None,
         "validation",
@@ -550,6 +558,10 @@ class TrainConfig:
             raise ValueError(f"anchor_schedule {self.anchor_schedule!r} has nothing to anneal: anchor_weight is 0")
         if GeometryAug(self.deform, self.mirror, self.deform_variants).active and self.dataset is not None:
             raise ValueError("deform and mirror apply to live rendering, but a static dataset was given")
+        if isinstance(self.cross_pairs, bool) or not isinstance(self.cross_pairs, (int, float)):
+            raise ValueError(f"cross_pairs must be a number within [0, 1], got {self.cross_pairs!r}")
+        if not 0.0 <= self.cross_pairs <= 1.0 or (self.cross_pairs and self.dataset is not None):
+            raise ValueError(f"cross_pairs must be within [0, 1] and needs live rendering, got {self.cross_pairs!r}")
 
         if self.split != "none" and self.split not in available_splits():
             raise ValueError(

@@ -41,6 +41,7 @@ _LIVE_OPTIONS = (
     "deform",
     "mirror",
     "deform_variants",
+    "cross_pairs",
     "elevations",
     "antialias",
 )
