@@ -180,6 +180,7 @@ PUBLIC_NAMES = {
         "RenderWarning",
         "MeshRef",
         "Lighting",
+        "Deformation",
         "composite",
         "save_image",
         "unpremultiply",
