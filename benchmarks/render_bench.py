@@ -25,6 +25,13 @@ busy are printed beside it. The machine's other CPU use during each measurement 
 Usage::
 
     .venv/bin/python benchmarks/render_bench.py [--mesh PATH.acc] [--quick] [--json OUT.json]
+
+``--bare-gl`` instead measures orbitnet batched against a bare-GL baseline (``bare_gl.py``: one
+tiled atlas, one instanced draw, one ``glReadPixels``, flat shading, orbitnet's camera) on the
+issue's three meshes, the two interleaved in this process (``bare_gl_bench.py``); ``--glprobe EXE``
+checks the baseline against the team's probe, ``--msaa`` adds msaa4 against ssaa2::
+
+    .venv/bin/python benchmarks/render_bench.py --bare-gl [--rounds 6] [--quick] [--msaa] [--glprobe EXE]
 """
 
 from __future__ import annotations
