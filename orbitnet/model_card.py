@@ -186,6 +186,22 @@ def _card_data(p: Mapping[str, Any], cfg: Mapping[str, Any]) -> List[str]:
     return lines
 
 
+def _card_calibration(cal: Optional[Mapping[str, Any]]) -> List[str]:
+    if not cal:
+        return ["## Confidence", "", "Not calibrated: confidences are unavailable (`orbitnet calibrate`).", ""]
+    split = cal.get("split") or {}
+    return [
+        "## Confidence",
+        "",
+        f"Calibrated on {len(cal.get('meshes', []))} meshes of the val families of {split.get('name')} "
+        f"({', '.join(cal.get('families', []))}), {cal.get('views')} views at {len(cal.get('elevations', []))} "
+        f"elevations over {cal.get('backgrounds')}, {cal.get('date')}: confidence is P(error <= "
+        f"{(cal.get('thresholds') or {}).get('accurate_deg', 15):g}°), P(flip) is P(error > "
+        f"{(cal.get('thresholds') or {}).get('flip_deg', 165):g}°).",
+        "",
+    ]
+
+
 def model_card(state: Mapping[str, Any], name: str = "model") -> str:
     """A model card in Markdown for a model file's contents (``orbitnet card``).
 
@@ -210,6 +226,7 @@ def model_card(state: Mapping[str, Any], name: str = "model") -> str:
         lines += ["This model file was exported before provenance was recorded: its training meshes are not listed."]
         return "\n".join(lines) + "\n"
     git = (p.get("code") or {}).get("git") or {}
+    lines += _card_calibration(state.get("calibration"))
     lines += ["## Training data", ""] + _card_data(p, cfg) + ["", "### Real meshes", ""] + _card_meshes(p.get("meshes"))
     lines += [
         "",

@@ -86,6 +86,7 @@ def test_export_stores_provenance_and_card_lists_it(tmp_path, capsys):
     assert state["provenance"]["code"]["orbitnet_version"] == state["orbitnet_version"]
     text = card.read_text()
     assert text.startswith("# Model card: m.pt") and "cars-v1" in text and "trained 2 steps" in text
+    assert "Not calibrated" in text  # `orbitnet calibrate` adds the confidence section
     capsys.readouterr()
     assert cli.main(["card", os.fspath(tmp_path / "m.pt")]) == 0
     assert capsys.readouterr().out == text
