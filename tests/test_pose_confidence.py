@@ -15,8 +15,9 @@ from orbitnet.splits import load_split
 
 TINY = dict(image_size=32, conv_widths=(4, 8), fc_widths=(16,), id_dim=8)
 
-#: The weights of the shipped model (step 20,122), as first committed: calibrating must not change them.
-SHIPPED_WEIGHTS_SHA256 = "b054b44c626a9e80c6eac6339ccf51e016cd65064ac499432358acb9185edf19"
+#: The weights of the shipped model (the fine-tune of 2026-12-16, step 1,000 from step 20,122), as
+#: exported from its run: calibrating must not change them.
+SHIPPED_WEIGHTS_SHA256 = "f09abda9c101f608dbb6ee805704f974fa589f5c56a5970a3d7142f8c70f6186"
 
 
 def _model(seed: int = 0) -> OrbitNet:
