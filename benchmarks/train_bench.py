@@ -474,9 +474,10 @@ def main() -> int:
     args = parse_args()
     from orbitnet.data import LiveOrbitData
     from orbitnet.model import OrbitNetConfig
+    from orbitnet.train.config import TrainConfig
 
     mcfg = OrbitNetConfig.preset(args.preset)
-    augment = dict((k, float(v)) for k, v in (kv.split("=") for kv in args.augment.split(",") if kv))
+    augment = TrainConfig(augment=args.augment).augment_options()  # the same parser and errors as --augment
     live = LiveOrbitData(
         batch_size=args.batch_size,
         K=mcfg.K,

@@ -6,7 +6,15 @@ The C++ core holds its own copy of the rules that both languages need (the mesh 
 
 from __future__ import annotations
 
-__all__ = ["ORBIT_K", "PAPER_ELEVATIONS", "MESH_SUFFIXES", "IMAGE_SUFFIXES", "SKIMAGE_PHOTOS", "ANTIALIAS_MODES"]
+__all__ = [
+    "ORBIT_K",
+    "PAPER_ELEVATIONS",
+    "MESH_SUFFIXES",
+    "IMAGE_SUFFIXES",
+    "SKIMAGE_PHOTOS",
+    "ANTIALIAS_MODES",
+    "DEFAULT_PROCEDURAL_CARS",
+]
 
 #: Views in one orbit: the turntable rotations 0, 10, ..., 350 degrees (paper section 3.1).
 ORBIT_K = 36
@@ -41,6 +49,9 @@ MESH_SUFFIXES = frozenset(
 #: The renderer's anti-aliasing modes (``Renderer(antialias=...)``), its default first: 2x and 4x
 #: supersampling, 4x multisampling, none. The C++ core checks the same list.
 ANTIALIAS_MODES = ("ssaa2", "ssaa4", "msaa4", "none")
+
+#: Procedural cars in a live mesh set when neither their number nor ``--meshes`` is given.
+DEFAULT_PROCEDURAL_CARS = 256
 
 #: Suffixes of image files read from folders (lower case; matched case-insensitively).
 IMAGE_SUFFIXES = frozenset({".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".webp"})

@@ -34,7 +34,7 @@ from torch.utils.data import IterableDataset, get_worker_info
 from .augment import Augment, augmented_batch
 from .backgrounds import BackgroundPool, composite_batch
 from .batch import OrbitBatch
-from .constants import IMAGE_SUFFIXES, MESH_SUFFIXES, PAPER_ELEVATIONS, SKIMAGE_PHOTOS
+from .constants import DEFAULT_PROCEDURAL_CARS, IMAGE_SUFFIXES, MESH_SUFFIXES, PAPER_ELEVATIONS, SKIMAGE_PHOTOS
 from .geometry_aug import GeometryAug
 from .inputs import fit_square
 from .io import as_elevations, find_meshes, read_image, read_rgb
@@ -327,7 +327,7 @@ class LiveOrbitData(_PairStream):
             dict(mesh_share=mesh_share),
         )
         if procedural is None:
-            procedural = 256 if meshes is None else 0
+            procedural = DEFAULT_PROCEDURAL_CARS if meshes is None else 0
         if isinstance(procedural, bool) or not isinstance(procedural, (int, np.integer)) or procedural < 0:
             raise ValueError(f"procedural must be a non-negative integer, got {procedural!r}")
         self.sources = _mesh_sources(meshes)

@@ -23,13 +23,11 @@ from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional
 
 from ._version import __version__
+from .constants import DEFAULT_PROCEDURAL_CARS, IMAGE_SUFFIXES
 from .io import find_meshes, sha256_file
 from .splits import DEFAULT_SPLIT, load_split
 
 __all__ = ["training_provenance", "model_card", "git_commit"]
-
-#: Image suffixes counted as background photographs of a folder.
-_PHOTO_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp"}
 
 
 def git_commit(path: str | os.PathLike | None = None) -> Optional[Dict[str, Any]]:
@@ -95,7 +93,7 @@ def _backgrounds(folder: Optional[str]) -> Dict[str, Any]:
     root = Path(folder)
     if not root.is_dir():
         return {"pool": None, "folder": folder, "missing": True}
-    photos = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in _PHOTO_SUFFIXES)
+    photos = sorted(p for p in root.rglob("*") if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES)
     digest = hashlib.sha256()
     for p in photos:
         digest.update(f"{p.relative_to(root).as_posix()} {sha256_file(p)}\n".encode())
@@ -127,8 +125,10 @@ def training_provenance(train_config: Mapping[str, Any], init: Optional[Mapping[
     split = load_split(split_name) if split_name not in (None, "none") else None
     with_meshes = bool(train_config.get("meshes"))
     procedural = train_config.get("procedural")
-    if procedural is None:
-        procedural = 0 if with_meshes else 256
+    if train_config.get("dataset"):
+        procedural = 0  # a static render_orbits folder: no live procedural cars
+    elif procedural is None:
+        procedural = 0 if with_meshes else DEFAULT_PROCEDURAL_CARS
     return {
         "meshes": _meshes(train_config.get("meshes"), split),
         "procedural": {"count": int(procedural), "version": int(train_config.get("procedural_version", 1))},

@@ -114,3 +114,8 @@ def test_eval_reports_carry_the_model_provenance(tmp_path):
     record = model_provenance(tmp_path / "m.pt")
     assert record["provenance"] == read_file(tmp_path / "m.pt")["provenance"]
     assert record["provenance"]["split"]["name"] == "cars-v1"
+
+
+def test_provenance_of_a_static_dataset_run_counts_no_procedural_cars(tmp_path):
+    p = training_provenance({"dataset": os.fspath(tmp_path), "meshes": None, "procedural": None})
+    assert p["procedural"]["count"] == 0 and p["meshes"] is None
